@@ -239,8 +239,8 @@ def parse_figure_name(name: str) -> tuple[str, str, str] | None:
     return parts[0], parts[1], parts[2]
 
 
-def render_overlay(documents: list[dict], labels: list[str], name: str, fmt: str) -> bytes:
-    """The overlay ``name`` (``<monitor>-<quantity>-<stat>``), one line per variant, as PNG or SVG bytes.
+def draw_overlay(documents: list[dict], labels: list[str], name: str):
+    """The overlay ``name`` (``<monitor>-<quantity>-<stat>``), one line per variant, on new matplotlib axes.
 
     Raises
     ------
@@ -252,8 +252,14 @@ def render_overlay(documents: list[dict], labels: list[str], name: str, fmt: str
     parsed = parse_figure_name(name)
     if parsed is None:
         raise KeyError(f"no figure {name!r}")
-    ax = plots.plot_compare(documents, *parsed, labels=labels)
-    return plots.figure_bytes(ax.figure, fmt)
+    return plots.plot_compare(documents, *parsed, labels=labels)
+
+
+def render_overlay(documents: list[dict], labels: list[str], name: str, fmt: str) -> bytes:
+    """The overlay ``name`` as PNG or SVG bytes (:func:`draw_overlay`)."""
+    from solver import plots
+
+    return plots.figure_bytes(draw_overlay(documents, labels, name).figure, fmt)
 
 
 def variant_folder(index: int, label: str) -> str:

@@ -1,25 +1,33 @@
-"""The engineering dashboard: ``GET /`` and its static files under ``/static/``.
+"""The engineering dashboard: ``GET /``, its static files under ``/static/`` and its configuration.
 
 Everything the page runs is served from here, nothing from a CDN: the page's
-own ``app.js`` and ``style.css``, and plotly.js from the installed PyPI
-``plotly`` package (``plotly/package_data/plotly.min.js``).
+own ES modules (``static/js/*.js``, loaded by the browser as they are: no
+build step) and ``style.css``, and plotly.js from the installed PyPI
+``plotly`` package (``plotly/package_data/plotly.min.js``), served as it is.
 
 Every response carries a Content-Security-Policy that allows only the app's
-own origin, with no inline script or style.  plotly.js normally injects its
-stylesheet with a ``<style>`` element (inline, so refused by that policy): the
-page links ``/static/plotly.css`` instead, with the id plotly looks for and
-the class ``no-inline-styles`` that tells plotly not to inject it.  That
-stylesheet is cut out of the installed bundle (:func:`plotly_css`), so it
-always matches the plotly.js that is served.  The bundle also carries the
-stylesheet of its map library, injected at load unless an element with a
-given id exists: the page gets an empty ``<meta>`` of each such id
+own origin, with no inline script or style.  plotly.js adds its stylesheet at
+load into the element of id ``plotly.js-style-global``, creating an inline
+``<style>`` (refused by that policy) unless one exists: the page links an
+empty stylesheet of its own under that id (``static/plotly-rules.css``), and
+plotly.js inserts its rules into it through the CSS object model, which the
+policy allows.  So the rules are always those of the plotly.js served, and
+nothing is cut out of its bundle.  The bundle also carries the stylesheet of
+its map library, which it injects at load unless an element of a given id
+exists: the page gets an empty ``<meta>`` of each such id
 (:func:`inline_style_ids`; the dashboard draws no maps).
+
+``GET /dashboard/config.json`` (:func:`config`) is what the page takes from
+the server rather than knowing it itself: the units it shows (app/display.py,
+the same the plot routes draw in with ``?units=display``), the words for the
+statistics of the results, the time-history panels, and the trains of the
+solver's train library.  The figures of a job it takes from
+``GET /v1/jobs/{id}/plots``; error paths from the API's 422 answers.
 """
 
 from __future__ import annotations
 
 import gzip
-import json
 import logging
 import re
 from functools import lru_cache
@@ -28,6 +36,11 @@ from pathlib import Path
 
 from fastapi import APIRouter, HTTPException, Request
 from fastapi.responses import FileResponse, Response
+
+from app import display
+from app.api.routes.history import PANELS
+from solver import plots
+from solver.trains import HSLM_A, LIBRARY
 
 log = logging.getLogger(__name__)
 
@@ -44,8 +57,10 @@ SECURITY_HEADERS = {
     "X-Frame-Options": "DENY",
 }
 #: The page's own files (served from ``static/``) and their media types.
-OWN_FILES = {"app.js": "text/javascript; charset=utf-8", "style.css": "text/css; charset=utf-8",
+OWN_FILES = {"style.css": "text/css; charset=utf-8", "plotly-rules.css": "text/css; charset=utf-8",
              "favicon.svg": "image/svg+xml"}
+MODULES = STATIC / "js"
+JAVASCRIPT = "text/javascript; charset=utf-8"
 
 router = APIRouter(include_in_schema=False, tags=["dashboard"])
 
@@ -71,13 +86,47 @@ def _page(_mtime: int) -> str:
 @router.get("/static/{name}")
 def static_file(name: str, request: Request) -> Response:
     if name in OWN_FILES:
-        return FileResponse(STATIC / name, media_type=OWN_FILES[name],
-                            headers={**SECURITY_HEADERS, "Cache-Control": "no-cache"})
+        return _own(STATIC / name, OWN_FILES[name])
     if name == "plotly.min.js":
-        return _compressible(request, plotly_js(), "text/javascript; charset=utf-8")
-    if name == "plotly.css":
-        return _compressible(request, plotly_css().encode(), "text/css; charset=utf-8")
+        return _compressible(request, plotly_js(), JAVASCRIPT)
     raise HTTPException(404, detail="Not found")
+
+
+@router.get("/static/js/{name}")
+def module_file(name: str) -> Response:
+    """One of the page's ES modules (``static/js/<name>``: only the files there)."""
+    if name not in page_modules():
+        raise HTTPException(404, detail="Not found")
+    return _own(MODULES / name, JAVASCRIPT)
+
+
+@lru_cache(maxsize=1)
+def page_modules() -> frozenset[str]:
+    return frozenset(p.name for p in MODULES.glob("*.js"))
+
+
+def _own(path: Path, media_type: str) -> Response:
+    return FileResponse(path, media_type=media_type, headers={**SECURITY_HEADERS, "Cache-Control": "no-cache"})
+
+
+@router.get("/dashboard/config.json")
+def config() -> dict:
+    """What the page shows as the server defines it: units, statistics, time-history panels, trains."""
+    return {
+        "quantities": {q: {"label": u.label, "unit": u.symbol, "scale": u.scale} for q, u in display.UNITS.items()},
+        "stats": plots.STAT_LABELS,
+        "history_panels": [{"name": name, "title": p.title, "on": list(p.on), "quantity": p.quantity,
+                            "y_label": p.y_label} for name, p in PANELS.items()],
+        "trains": [{"name": name, "label": train_label(name)} for name in LIBRARY],
+    }
+
+
+def train_label(name: str) -> str:
+    """``HSLM-A1 (EN 1991-2: 18 coaches of 18 m, axle forces 170 kN)``; the paper's train by its name."""
+    if name not in HSLM_A:
+        return f"{name} (the paper's Table 1 vehicle)"
+    n, length, _, force = HSLM_A[name]
+    return f"{name} (EN 1991-2: {n} coaches of {length:g} m, axle forces {force / 1e3:g} kN)"
 
 
 def _compressible(request: Request, body: bytes, media_type: str) -> Response:
@@ -115,13 +164,6 @@ def plotly_version() -> str:
     return match.group(1).decode() if match else "unknown"
 
 
-# The stylesheet plotly.js injects: an object literal {"X,X div": 'direction:ltr;...', ...}
-# that a loop then adds rule by rule, with X standing for ".js-plotly-plot .plotly"
-# and Y for ".plotly-notifier".
-_RULES = re.compile(rb'=(\{"X,X div":.*?\});for\(\w+ in \w+\)', re.S)
-_PAIR = re.compile(r'"((?:[^"\\]|\\.)*)"\s*:\s*("(?:[^"\\]|\\.)*"|\'(?:[^\'\\]|\\.)*\')')
-
-
 _GUARDED_STYLE = re.compile(rb'if\(!document\.getElementById\("([0-9A-Za-z_\-]{8,})"\)\)\{var \w+=document\.createElement\("style"\)')
 
 
@@ -132,22 +174,3 @@ def inline_style_ids() -> tuple[str, ...]:
         return tuple(dict.fromkeys(m.decode() for m in _GUARDED_STYLE.findall(plotly_js())))
     except HTTPException:
         return ()
-
-
-@lru_cache(maxsize=1)
-def plotly_css() -> str:
-    """plotly.js's own stylesheet as a file, cut out of the installed bundle ("" if it cannot be found:
-    the plots still work, only the mode bar looks plainer)."""
-    match = _RULES.search(plotly_js())
-    if not match:
-        log.warning("plotly.css: the style rules were not found in plotly.js %s", plotly_version())
-        return ""
-    rules = []
-    for key, value in _PAIR.findall(match.group(1).decode()):
-        selector = json.loads(f'"{key}"')
-        if selector.startswith(","):
-            selector = " " + selector
-        selector = selector.replace("X", ".js-plotly-plot .plotly").replace("Y", ".plotly-notifier")
-        body = value[1:-1].replace("\\'", "'").replace('\\"', '"')
-        rules.append(f"{selector}{{{body}}}")
-    return f"/* plotly.js {plotly_version()} stylesheet, from its bundle (app/dashboard/routes.py) */\n" + "\n".join(rules) + "\n"

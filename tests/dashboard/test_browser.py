@@ -23,9 +23,17 @@ DMF = '[data-figure="bridge_mid-displacement-dmf"] .js-plotly-plot'
 ESCAPE_ME = 'half vehicles <b>bold</b> & <img src=x id=injected>'
 
 
+#: The traces of a plotly plot but the empty one that carries its km/h axis (on ``x2``).
+TRACES = "(gd => (gd && gd.data || []).filter(t => t.xaxis !== 'x2'))"
+
+
 def plot_data(page, selector: str) -> list[dict]:
     """plotly's traces of the plot at ``selector``: [{name, x, y}]."""
-    return page.eval_on_selector(selector, "gd => gd.data.map(t => ({name: t.name, x: t.x, y: t.y}))")
+    return page.eval_on_selector(selector, f"gd => {TRACES}(gd).map(t => ({{name: t.name, x: t.x, y: t.y}}))")
+
+
+def wait_for_traces(page, selector: str, n: int) -> None:
+    page.wait_for_function(f"() => {TRACES}(document.querySelector({json.dumps(selector)})).length === {n}")
 
 
 def assert_clean(page) -> None:
@@ -135,7 +143,7 @@ def test_engineer_submits_watches_compares_and_downloads(service, page, artifact
     row_a.get_by_label("compare this job").check()
     page.locator(f'#jobs li[data-job-id="{job_b}"]').get_by_label("compare this job").check()
     expect(page.locator("#view-compare")).to_be_visible()
-    page.wait_for_function("() => document.getElementById('compare-plot').data?.length === 2")
+    wait_for_traces(page, "#compare-plot", 2)
     traces = plot_data(page, "#compare-plot")
     assert [len(t["x"]) for t in traces] == [6, 6]
     legend = page.locator("#compare-plot .legendtext").all_text_contents()
@@ -180,11 +188,11 @@ def test_validation_errors_are_shown_at_their_field(service, page):
     page.fill("#f-bridges-0-spans", "-32")
     page.fill("#f-analysis-time_steps", "2.5")
     page.click("#submit")
-    spans = page.locator('.field[data-path="$.bridges[0].spans"]')
+    spans = page.locator(".field:has(#f-bridges-0-spans)")
     expect(spans.locator(".field-error")).to_contain_text("greater than 0")
     expect(spans).to_have_class(re.compile(r"\binvalid\b"))
-    expect(page.locator('.field[data-path="$.analysis.time_steps"] .field-error')).to_be_visible()
-    expect(page.locator("#errors")).to_contain_text("$.bridges[0].spans[0]")
+    expect(page.locator(".field:has(#f-analysis-time_steps) .field-error")).to_be_visible()
+    expect(page.locator("#errors")).to_contain_text("$.case.bridges[0].spans[0]")  # the API's path
     assert service.client.get("/v1/jobs").json()["count"] == jobs_before  # nothing stored or queued
 
     # a problem away from the form's fields is listed with its path, for the JSON view
@@ -196,7 +204,7 @@ def test_validation_errors_are_shown_at_their_field(service, page):
     page.fill("#case-json", json.dumps(case, indent=2))
     expect(page.locator("#f-bridges-0-spans")).to_have_value("32")  # JSON -> form
     page.click("#submit")
-    expect(page.locator("#errors")).to_contain_text("$.monitors[0]")
+    expect(page.locator("#errors")).to_contain_text("$.case.monitors[0]")
     expect(page.locator(".field.invalid")).to_have_count(0)
 
     # the form follows the form of the train: a named load model, a consist (edited in the JSON)

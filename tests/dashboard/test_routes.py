@@ -12,6 +12,12 @@ import pytest
 
 from conftest import case_dict
 
+from app import display
+from app.api.routes.history import PANELS
+from app.dashboard.routes import STATIC
+from solver import plots
+from solver.trains import LIBRARY
+
 from .support import submit_job
 
 SPEEDS = {"start": 90.0, "stop": 100.0, "step": 2.0}
@@ -49,20 +55,22 @@ def test_page_allows_only_its_own_origin_and_has_no_inline_code(service):
     parser.feed(r.text)
     scripts = [attrs for tag, attrs in parser.tags if tag == "script"]
     assert scripts and all(a.get("src", "").startswith("/static/") for a in scripts)
+    assert {"src": "/static/js/main.js", "type": "module"} in scripts  # ES modules, loaded as they are
+    assert scripts[0]["src"] == "/static/js/boot.js" and "type" not in scripts[0]  # first, and classic
     assert re.search(r"<script[^>]*>\s*[^<\s]", r.text) is None, "inline script"
     assert "<style" not in r.text and not any("style" in attrs for _, attrs in parser.tags)
     assert not any(k.startswith("on") for _, attrs in parser.tags for k in attrs), "inline event handler"
     links = [a["href"] for tag, a in parser.tags if tag == "link"]
     assert all(href.startswith("/static/") for href in links)
-    # plotly's own stylesheet ids are taken, so plotly.js injects no inline <style>
-    assert any(a.get("id") == "plotly.js-style-global" and "no-inline-styles" in a.get("class", "")
-               for _, a in parser.tags)
+    # plotly's own stylesheet ids are taken, so plotly.js injects no inline <style>: its rules go into ours
+    assert {"rel": "stylesheet", "id": "plotly.js-style-global", "href": "/static/plotly-rules.css"} in [
+        a for tag, a in parser.tags if tag == "link"]
     assert any(tag == "meta" and a.get("name") == "plotly-inline-style" for tag, a in parser.tags)
 
 
-@pytest.mark.parametrize("name, media", [("app.js", "text/javascript"), ("style.css", "text/css"),
-                                         ("plotly.min.js", "text/javascript"), ("plotly.css", "text/css"),
-                                         ("favicon.svg", "image/svg+xml")])
+@pytest.mark.parametrize("name, media", [("js/main.js", "text/javascript"), ("js/boot.js", "text/javascript"),
+                                         ("style.css", "text/css"), ("plotly.min.js", "text/javascript"),
+                                         ("plotly-rules.css", "text/css"), ("favicon.svg", "image/svg+xml")])
 def test_static_files_are_served_by_the_app(service, name, media):
     r = service.client.get(f"/static/{name}")
     assert r.status_code == 200 and r.headers["content-type"].startswith(media)
@@ -70,10 +78,25 @@ def test_static_files_are_served_by_the_app(service, name, media):
     assert "'self'" in r.headers["content-security-policy"]
     if name == "plotly.min.js":
         assert b"plotly.js v" in r.content[:400] and len(r.content) > 1_000_000
-    if name == "plotly.css":
-        assert r.text.count("{") > 30 and ".js-plotly-plot .plotly .modebar" in r.text
     assert service.client.get("/static/../app/main.py").status_code == 404
     assert service.client.get("/static/index.htm").status_code == 404
+    assert service.client.get("/static/js/../routes.py").status_code == 404
+    assert service.client.get("/static/js/missing.js").status_code == 404
+
+
+def test_every_module_the_page_imports_is_served():
+    """The import graph of static/js, from main.js: every module it names exists (no build step checks it)."""
+    folder = STATIC / "js"
+    seen, todo = set(), ["main.js"]
+    while todo:
+        name = todo.pop()
+        seen.add(name)
+        text = (folder / name).read_text(encoding="utf-8")
+        for imported in re.findall(r'^import [^;]*? from "\./([\w-]+\.js)";', text, re.M):
+            assert (folder / imported).is_file(), f"{name} imports {imported}, which is not there"
+            if imported not in seen:
+                todo.append(imported)
+    assert seen == {p.name for p in folder.glob("*.js")} - {"boot.js"}, "a module main.js never imports"
 
 
 def test_plotly_bundle_is_sent_gzipped_and_revalidated(service):
@@ -145,7 +168,7 @@ def test_history_panels_are_drawn_by_the_server(service, job, panel):
     svg = service.client.get(f"/v1/jobs/{job['id']}/history/{panel}.svg", params={"speed": 96})
     assert svg.status_code == 200 and svg.headers["content-type"] == "image/svg+xml"
     texts = "".join(t.text or "" for t in ET.fromstring(svg.content).iter())
-    assert "time t [s]" in texts and "at v = 96 m/s" in texts
+    assert "time t [s]" in texts and "at v = 96 m/s (345.6 km/h)" in texts
     assert ("car_first_cg" in texts) == (panel == "car-acceleration")
     png = service.client.get(f"/v1/jobs/{job['id']}/history/{panel}.png", params={"speed": 96})
     assert png.status_code == 200 and png.content.startswith(b"\x89PNG\r\n\x1a\n")
@@ -170,7 +193,76 @@ def test_compare_plot_names_each_case(service, job):
     assert "verification, half vehicles" in texts and "Lou 2007 Sect. 4 verification" in texts
     png = service.client.get("/v1/compare/plot.png", params=params)
     assert png.status_code == 200 and png.content.startswith(b"\x89PNG\r\n\x1a\n")
+    shown = svg_texts(service.client.get("/v1/compare/plot.svg", params={**params, "stat": "max", "units": "display"}).content)
+    assert "vertical displacement [mm]" in shown and "train speed v [km/h]" in shown
     r = service.client.get("/v1/compare/plot.svg", params={**params, "monitor": "rail_mid"})
     assert r.status_code == 422 and r.json()["errors"][0]["path"] == "$.query.monitor"
     r = service.client.get("/v1/compare/plot.svg", params={**params, "job": ["0" * 32]})
     assert r.status_code == 404
+
+
+def svg_texts(content: bytes) -> str:
+    return " ".join(t.text or "" for t in ET.fromstring(content).iter())
+
+
+def numbers_in(texts: str) -> list[float]:
+    return [float(t) for t in texts.split() if re.fullmatch(r"-?\d+(\.\d+)?", t)]
+
+
+def test_dashboard_config_is_the_servers(service):
+    """What the page takes from the server: the train library, the units (those of the plots drawn with
+    ?units=display), the statistics' words and the time-history panels."""
+    r = service.client.get("/dashboard/config.json")
+    assert r.status_code == 200, r.text
+    cfg = r.json()
+    assert [t["name"] for t in cfg["trains"]] == list(LIBRARY) == [f"HSLM-A{i}" for i in range(1, 11)] + ["lou2007-table1"]
+    assert cfg["trains"][0]["label"] == "HSLM-A1 (EN 1991-2: 18 coaches of 18 m, axle forces 170 kN)"
+    units = {q: (u["unit"], u["scale"]) for q, u in cfg["quantities"].items()}
+    assert units == {"displacement": ("mm", 1e3), "acceleration": ("m/s²", 1.0), "moment": ("kN·m", 1e-3),
+                     "contact": ("kN", 1e-3)}
+    assert cfg["stats"] == plots.STAT_LABELS
+    assert [p["name"] for p in cfg["history_panels"]] == list(PANELS)
+    assert cfg["history_panels"][0]["y_label"] == "displacement [mm] (downward +)"
+
+
+def test_plot_list_is_the_solvers_figure_names(service, job):
+    r = service.client.get(f"/v1/jobs/{job['id']}/plots")
+    assert r.status_code == 200, r.text
+    body = r.json()
+    names = plots.figure_names(service.results(job["id"]))
+    assert [p["name"] for p in body["data"]] == names and body["count"] == len(names) == 6
+    assert body["data"][0] == {"name": "bridge_mid-displacement-dmf", "monitor": "bridge_mid", "quantity": "displacement",
+                               "kind": "dmf", "png": f"/v1/jobs/{job['id']}/plots/bridge_mid-displacement-dmf.png",
+                               "svg": f"/v1/jobs/{job['id']}/plots/bridge_mid-displacement-dmf.svg"}
+    assert body["data"][-1]["name"] == "contact-force-peak" and body["data"][-1]["quantity"] == "contact"
+    for entry in body["data"]:  # each one is drawn
+        assert service.client.get(entry["svg"]).status_code == 200
+    assert service.client.get("/v1/jobs/0123456789abcdef0123456789abcdef/plots").status_code == 404
+
+
+def test_plots_in_display_units_read_as_the_screen(service, job):
+    """?units=display: the dashboard's units on the axis (mm, kN·m, kN) and a km/h axis along the top."""
+    base = f"/v1/jobs/{job['id']}/plots"
+    si = svg_texts(service.client.get(f"{base}/bridge_mid-displacement-peak.svg").content)
+    shown = svg_texts(service.client.get(f"{base}/bridge_mid-displacement-peak.svg", params={"units": "display"}).content)
+    assert "vertical displacement [m]" in si and "km/h" not in si
+    assert "vertical displacement [mm]" in shown and "train speed v [km/h]" in shown and "train speed v [m/s]" in shown
+    kmh_ticks = [v for v in numbers_in(shown) if 300 < v < 400]  # m/s ticks 90 … 100, values a few mm
+    assert len(kmh_ticks) >= 4 and 90 * 3.6 <= min(kmh_ticks) and max(kmh_ticks) <= 100 * 3.6
+    moment = svg_texts(service.client.get(f"{base}/bridge_mid-moment-peak.svg", params={"units": "display"}).content)
+    contact = svg_texts(service.client.get(f"{base}/contact-force-peak.svg", params={"units": "display"}).content)
+    assert "bending moment [kN·m]" in moment and "contact force [kN]" in contact
+    dmf = svg_texts(service.client.get(f"{base}/bridge_mid-displacement-dmf.svg", params={"units": "display"}).content)
+    assert "[-]" in dmf and "km/h" in dmf
+    assert service.client.get(f"{base}/contact-force-peak.svg", params={"units": "imperial"}).status_code == 422
+
+
+def test_display_document_scales_values_not_ratios(service, job):
+    doc = service.results(job["id"])
+    shown = display.in_units(doc, "display")
+    si, mm = doc["monitors"]["bridge_mid"]["displacement"], shown["monitors"]["bridge_mid"]["displacement"]
+    assert mm["unit"] == "mm" and mm["max"] == [v * 1e3 for v in si["max"]] and mm["static_max"] == si["static_max"] * 1e3
+    assert mm["dmf"] == si["dmf"] and shown["speeds"] == doc["speeds"]
+    assert shown["contact"]["min_force"] == [v * 1e-3 for v in doc["contact"]["min_force"]]
+    assert doc["monitors"]["bridge_mid"]["displacement"]["unit"] == "m"  # the document itself is untouched
+    assert display.in_units(doc, "si") is doc

@@ -10,7 +10,7 @@ from playwright.sync_api import expect
 
 from conftest import case_dict
 
-from .test_browser import assert_clean, plot_data
+from .test_browser import assert_clean, plot_data, wait_for_traces
 
 LABELS = ["ζ = 0", "ζ = 0.02", "ζ = 0.04"]
 STUDY = {"name": "verification <b>damping</b>", "base": case_dict("lou2007-verification"),
@@ -45,7 +45,7 @@ def test_studies_view_submits_a_study_and_overlays_its_variants(service, page, a
     expect(page.locator("#s-name")).to_have_text(STUDY["name"])  # as text, never HTML
     assert page.locator("#view-studies b").count() == 0
     expect(page.locator(f'#study-pick option[value="{study_id}"]')).to_contain_text("succeeded")
-    page.wait_for_function("() => document.querySelector('#study-plot')?.data?.length === 3")
+    wait_for_traces(page, "#study-plot", 3)
     expect(page.locator("#study-figure")).to_have_value("bridge_mid-displacement-dmf")
     comparison = service.client.get(f"/v1/studies/{study_id}/comparison").json()
     traces = plot_data(page, "#study-plot")

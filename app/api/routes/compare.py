@@ -12,7 +12,8 @@ from fastapi.responses import Response
 import solver
 from solver import plots
 from app.api.deps import OwnerDep, SessionDep
-from app.api.routes.results import ERRORS, MEDIA, document
+from app import display
+from app.api.routes.results import ERRORS, MEDIA, UnitsQuery, document
 
 router = APIRouter(prefix="/v1/compare", tags=["results"])
 
@@ -32,10 +33,10 @@ def labels_of(documents: list[dict], job_ids: list[str]) -> list[str]:
 def compare_plot(fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDep,
                  job: Annotated[list[str], Query(min_length=1, max_length=20, description="Job ids, in legend order")],
                  monitor: Annotated[str, Query(min_length=1, max_length=80)],
-                 quantity: Quantity, stat: Stat) -> Response:
+                 quantity: Quantity, stat: Stat, units: UnitsQuery = "si") -> Response:
     """The jobs that have ``monitor``'s ``quantity.stat``, against speed (the speeds stored so far of
     unfinished jobs)."""
-    documents = [document(session, j, owner, partial=True) for j in job]
+    documents = [display.in_units(document(session, j, owner, partial=True), units) for j in job]
     kept = [(d, j) for d, j in zip(documents, job)
             if isinstance(d["monitors"].get(monitor, {}).get(quantity), dict) and stat in d["monitors"][monitor][quantity]]
     if not kept:
@@ -43,5 +44,5 @@ def compare_plot(fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDe
                                  "msg": f"none of these jobs has {quantity}.{stat} at a monitor {monitor!r}"}])
     docs, ids = [d for d, _ in kept], [j for _, j in kept]
     ax = plots.plot_compare(docs, monitor, quantity, stat, labels=labels_of(docs, ids))
-    return Response(plots.figure_bytes(ax.figure, fmt), media_type=MEDIA[fmt],
+    return Response(display.figure_bytes(ax, fmt, units), media_type=MEDIA[fmt],
                     headers={"Content-Disposition": f'attachment; filename="compare-{monitor}-{quantity}-{stat}.{fmt}"'})

@@ -19,7 +19,7 @@ A job over several trains (an envelope) needs ``train=<name>`` (a name of its
 results' ``envelope.trains``): the history is that train's; without it, 422.
 
 ``GET /v1/jobs/{id}/history/{panel}.png|.svg?speed=V`` draws one panel of it
-(:data:`PANELS`), in the units the dashboard shows (mm, m/s², kN).
+(:data:`PANELS`), in the units the dashboard shows (mm, m/s², kN; app/display.py).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import textwrap
 import threading
+from dataclasses import dataclass
 from typing import Annotated, Literal
 
 import numpy as np
@@ -35,7 +36,7 @@ from fastapi.responses import JSONResponse, Response
 from matplotlib.figure import Figure
 
 import solver
-from app import service
+from app import display, service
 from app.api.deps import OwnerDep, SettingsDep
 from app.api.routes.jobs import job_or_404
 from app.api.routes.results import MEDIA
@@ -183,14 +184,32 @@ def read_history(job_id: str, settings: SettingsDep, owner: OwnerDep, speed: Spe
     return JSONResponse(_history(job_id, speed, max_points, settings, owner, train))
 
 
-#: panel -> (title, monitors on, quantity, scale, axis label); "contact" is the wheels' min and max
+@dataclass(frozen=True)
+class Panel:
+    """A panel of the time history: the series of ``quantity`` of the monitors ``on`` (of ``contact``:
+    the wheels' min and max), in the dashboard's unit of that quantity (:data:`app.display.UNITS`)."""
+
+    title: str
+    on: tuple[str, ...]
+    quantity: str
+    axis: str  # the y axis: what it shows, its unit added
+    sign: str = ""  # the sign convention, if the axis needs one
+
+    @property
+    def unit(self) -> display.DisplayUnit:
+        return display.UNITS[self.quantity]
+
+    @property
+    def y_label(self) -> str:
+        return f"{self.axis} [{self.unit.symbol}]" + (f" ({self.sign})" if self.sign else "")
+
+
 PANELS = {
-    "deck-displacement": ("Deck (and rail) displacement", ("bridge", "rail"), "displacement", 1e3,
-                          "displacement [mm] (downward +)"),
-    "deck-acceleration": ("Deck (and rail) acceleration", ("bridge", "rail"), "acceleration", 1.0,
-                          "acceleration [m/s²]"),
-    "car-acceleration": ("Car-body acceleration", ("vehicle",), "acceleration", 1.0, "acceleration [m/s²]"),
-    "contact": ("Wheel–rail contact force over the wheels on the track", (), "contact", 1e-3, "contact force [kN]"),
+    "deck-displacement": Panel("Deck (and rail) displacement", ("bridge", "rail"), "displacement",
+                               "displacement", "downward +"),
+    "deck-acceleration": Panel("Deck (and rail) acceleration", ("bridge", "rail"), "acceleration", "acceleration"),
+    "car-acceleration": Panel("Car-body acceleration", ("vehicle",), "acceleration", "acceleration"),
+    "contact": Panel("Wheel–rail contact force over the wheels on the track", (), "contact", "contact force"),
 }
 
 
@@ -198,27 +217,27 @@ def _values(values: list) -> np.ndarray:
     return np.array([np.nan if v is None else v for v in values], dtype=float)
 
 
-def plot_history(h: dict, panel: str) -> Figure:
+def plot_history(h: dict, name: str) -> Figure:
     """One panel of a time history document (:data:`PANELS`) on a new figure."""
-    title, kinds, quantity, scale, ylabel = PANELS[panel]
+    panel = PANELS[name]
     fig = Figure(figsize=plots.FIGSIZE, layout="constrained")
     ax = fig.add_subplot()
     t = np.asarray(h["time"], dtype=float)
-    if quantity == "contact":
+    if panel.quantity == "contact":
         lines = [("min over the wheels", h["contact"]["min"]), ("max over the wheels", h["contact"]["max"])]
     else:
-        lines = [(f"{name}{' (added)' if m['added'] else ''}", m[quantity]) for name, m in h["monitors"].items()
-                 if m["on"] in kinds]
+        lines = [(f"{monitor}{' (added)' if m['added'] else ''}", m[panel.quantity])
+                 for monitor, m in h["monitors"].items() if m["on"] in panel.on]
     for label, values in lines:
-        ax.plot(t, _values(values) * scale, linewidth=1.0, label=label)
+        ax.plot(t, _values(values) * panel.unit.scale, linewidth=1.0, label=label)
     if lines:
         ax.legend(fontsize=8)
     else:
         ax.text(0.5, 0.5, "no monitor of this kind", transform=ax.transAxes, ha="center", va="center")
-    name = textwrap.fill(textwrap.shorten(h.get("case_name", ""), 140), 70).replace("$", r"\$")
-    ax.set_title(f"{title} at v = {h['speed']:g} m/s\n{name}", fontsize=9)
+    case_name = textwrap.fill(textwrap.shorten(h.get("case_name", ""), 140), 70).replace("$", r"\$")
+    ax.set_title(f"{panel.title} at v = {display.speed_text(h['speed'])}\n{case_name}", fontsize=9)
     ax.set_xlabel("time t [s]")
-    ax.set_ylabel(ylabel)
+    ax.set_ylabel(panel.y_label)
     ax.grid(True, linewidth=0.4, alpha=0.6)
     return fig
 

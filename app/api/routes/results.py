@@ -9,7 +9,7 @@ from fastapi.responses import Response
 
 import solver
 from solver import plots
-from app import service
+from app import display, service
 from app.api.deps import OwnerDep, SessionDep
 from app.api.routes.jobs import job_or_404
 from app.core import store
@@ -59,15 +59,37 @@ def read_results_csv(job_id: str, session: SessionDep, owner: OwnerDep, partial:
 
 
 MEDIA = {"png": "image/png", "svg": "image/svg+xml"}
+#: ``?units=``: the API's SI (default) or the dashboard's (mm, kN·m, kN, a km/h axis: app/display.py).
+UnitsQuery = Annotated[display.Units, Query(description="si: m, N m, N; display: mm, kN·m, kN and a km/h axis, "
+                                                        "as the dashboard shows them")]
+CONTACT_PLOT = "contact-force-peak"
+
+
+def plot_entry(base: str, name: str) -> dict:
+    """A plot of :func:`solver.plots.figure_names`: its monitor, quantity and kind (``dmf`` or ``peak``),
+    and where to get it."""
+    monitor, quantity, kind = (None, "contact", "peak") if name == CONTACT_PLOT else name.rsplit("-", 2)
+    return {"name": name, "monitor": monitor, "quantity": quantity, "kind": kind,
+            "png": f"{base}/{name}.png", "svg": f"{base}/{name}.svg"}
+
+
+@router.get("/{job_id}/plots", responses=ERRORS)
+def list_plots(job_id: str, session: SessionDep, owner: OwnerDep, partial: Partial = False) -> dict:
+    """The plots of the job's results, in the order the dashboard shows them: ``<monitor>-<quantity>-dmf``
+    where the monitor has a DMF of that quantity, ``<monitor>-<quantity>-peak`` for every quantity of every
+    monitor, and ``contact-force-peak``."""
+    names = plots.figure_names(document(session, job_id, owner, partial))
+    base = f"/v1/jobs/{job_id}/plots"
+    return {"data": [plot_entry(base, name) for name in names], "count": len(names)}
 
 
 @router.get("/{job_id}/plots/{name}.{fmt}", response_class=Response,
             responses={**ERRORS, 200: {"content": {"image/png": {}, "image/svg+xml": {}}}})
 def read_plot(job_id: str, name: str, fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDep,
-              partial: Partial = False) -> Response:
+              partial: Partial = False, units: UnitsQuery = "si") -> Response:
     """``<monitor>-<quantity>-dmf`` or ``-peak`` against speed, or ``contact-force-peak``."""
-    doc = document(session, job_id, owner, partial)
+    doc = display.in_units(document(session, job_id, owner, partial), units)
     names = plots.figure_names(doc)
     if name not in names:
         raise HTTPException(404, detail=f"Plot not found; this job has: {', '.join(names)}")
-    return Response(plots.render_figure(doc, name, fmt), media_type=MEDIA[fmt])
+    return Response(display.figure_bytes(plots.draw_figure(doc, name), fmt, units), media_type=MEDIA[fmt])

@@ -19,10 +19,10 @@ from pydantic import BaseModel, Field
 from sqlalchemy.exc import IntegrityError
 
 import solver
-from app import service
+from app import display, service
 from app.api.deps import JsonBody, OwnerDep, SessionDep, SettingsDep
 from app.api.routes.jobs import create_job, job_public
-from app.api.routes.results import MEDIA, Partial, document
+from app.api.routes.results import MEDIA, Partial, UnitsQuery, document
 from app.core import store, studies
 from app.core.db import ACTIVE, CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, StudyRow, session_scope
 from app.models import ErrorPublic, JobPublic, JobStatus, Progress
@@ -237,14 +237,14 @@ def read_comparison(study_id: str, session: SessionDep, owner: OwnerDep, partial
             responses={404: {"model": ErrorPublic}, 409: {"model": ErrorPublic},
                        200: {"content": {"image/png": {}, "image/svg+xml": {}}}})
 def read_overlay(study_id: str, name: str, fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDep,
-                 partial: Partial = False) -> Response:
+                 partial: Partial = False, units: UnitsQuery = "si") -> Response:
     """``<monitor>-<quantity>-<stat>`` against speed, one line per variant, the legend naming each
     (stat: dmf, dmf_min, max, min or max_abs)."""
     study, pairs, docs = _documents(session, study_id, owner, partial)
     try:
-        body = studies.render_overlay(docs, [link.label for link, _ in pairs], name, fmt)
+        ax = studies.draw_overlay([display.in_units(d, units) for d in docs], [link.label for link, _ in pairs], name)
     except KeyError:
         names = ", ".join(s["name"] for s in studies.figure_specs(docs))
         raise HTTPException(404, detail=f"Plot not found; this study has, e.g.: {names}") from None
-    return Response(body, media_type=MEDIA[fmt],
+    return Response(display.figure_bytes(ax, fmt, units), media_type=MEDIA[fmt],
                     headers={"Content-Disposition": f'inline; filename="study-{study.id[:8]}-{name}.{fmt}"'})

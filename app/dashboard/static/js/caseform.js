@@ -1,0 +1,380 @@
+/* The case being edited: the form of its main parameters, its JSON (kept in step both ways), the
+ * shipped examples, an uploaded file, and the API's validation errors shown at their fields.
+ *
+ * Every field knows its place in the case as a list of keys (``["bridges", 0, "spans"]``); an error of
+ * the API (``{loc, path, msg}``) goes to the field whose keys begin its ``loc``, and is listed with the
+ * ``path`` the API wrote. */
+
+import { $, el } from "./dom.js";
+import { api } from "./api.js";
+import { config } from "./config.js";
+import { fmt, kmh, plural } from "./format.js";
+import { state } from "./state.js";
+
+const NUMBER = "number", INT = "int", TEXT = "text", LIST = "list", SELECT = "select";
+const VEHICLE_MODELS = [
+  ["full", "full: car body, 2 bogies, 4 wheelsets (Fig. 2)"],
+  ["half", "half vehicles, 2 wheelsets each (Fig. 5)"],
+  ["moving_force", "moving forces (static axle loads)"],
+];
+
+function formGroups(caseDoc) {
+  const bridges = Array.isArray(caseDoc && caseDoc.bridges) && caseDoc.bridges.length ? caseDoc.bridges : [{}];
+  return [
+    { legend: "Case", cols: 1, fields: [{ path: ["name"], label: "Name", type: TEXT }] },
+    trainGroup(caseDoc),
+    ...bridges.map((_, i) => ({
+      legend: bridges.length > 1 ? `Bridge ${i + 1} of ${bridges.length}` : "Bridge", cols: 2, bridge: i,
+      fields: [
+        { path: ["bridges", i, "spans"], label: "Spans (comma-separated)", unit: "m", type: LIST, wide: true },
+        { path: ["bridges", i, "E"], label: "E", unit: "Pa", type: NUMBER, title: "Young's modulus of the deck" },
+        { path: ["bridges", i, "I"], label: "I", unit: "m⁴", type: NUMBER, title: "second moment of area of the deck" },
+        { path: ["bridges", i, "mass_per_length"], label: "mass", unit: "kg/m", type: NUMBER, title: "deck mass per length" },
+        { path: ["bridges", i, "damping_ratio"], label: "damping ratio ζ", unit: "–", type: NUMBER,
+          title: "Rayleigh damping ratio of the bare bridge (eq. 20)" },
+      ],
+    })),
+    {
+      legend: "Mesh and analysis", cols: 3, fields: [
+        { path: ["analysis", "speeds", "start"], label: "speeds from", unit: "m/s", type: NUMBER, speed: true },
+        { path: ["analysis", "speeds", "stop"], label: "to", unit: "m/s", type: NUMBER, speed: true,
+          title: "last speed, included" },
+        { path: ["analysis", "speeds", "step"], label: "step", unit: "m/s", type: NUMBER, speed: true },
+        { path: ["analysis", "time_steps"], label: "time steps", unit: "–", type: INT,
+          title: "equal time steps over the passage of the train (the paper: 2000)" },
+        { path: ["mesh", "element_length"], label: "element length", unit: "m", type: NUMBER,
+          title: "length of every rail and bridge element; it must divide every span" },
+      ],
+    },
+  ];
+}
+
+/** A case's train is n copies of its vehicle ({n_vehicles, Ld}), a named load model ({library}) or a
+ * consist ({vehicles: [...]}); the form edits the first two, a consist is edited in the JSON. */
+export function trainForm(caseDoc) {
+  const train = caseDoc && caseDoc.train;
+  if (train && typeof train === "object" && "library" in train) return "library";
+  if (train && typeof train === "object" && "vehicles" in train) return "consist";
+  return "uniform";
+}
+
+function trainGroup(caseDoc) {
+  const form = trainForm(caseDoc);
+  if (form === "library") {
+    return {
+      legend: "Train (a load model)", cols: 2, fields: [
+        { path: ["train", "library"], label: "Load model", type: SELECT, wide: true,
+          options: config.trains.map((t) => [t.name, t.label]) },
+        { path: ["train", "model"], label: "Vehicle model", type: SELECT, options: [["", "(default)"], ...VEHICLE_MODELS],
+          optional: true },
+        { path: ["train", "n_vehicles"], label: "Vehicles", unit: "–", type: INT, optional: true },
+      ],
+    };
+  }
+  if (form === "consist") {
+    const n = (caseDoc.train.vehicles || []).reduce((sum, v) => sum + (Number(v && v.count) || 1), 0);
+    return { legend: "Train (a consist)", cols: 1, note: `${n} vehicles in running order, each its own: edit them in the case JSON.`,
+             fields: [] };
+  }
+  return {
+    legend: "Train", cols: 2, fields: [
+      { path: ["vehicle", "model"], label: "Vehicle model", type: SELECT, options: VEHICLE_MODELS, wide: true },
+      { path: ["train", "n_vehicles"], label: "Vehicles", unit: "–", type: INT },
+      { path: ["train", "Ld"], label: "Ld", unit: "m", type: NUMBER,
+        title: "rear bogie centre of a vehicle to the front bogie centre of the next (vehicle length d = L1 + L2 + Ld)" },
+    ],
+  };
+}
+
+function getPath(obj, path) {
+  let node = obj;
+  for (const key of path) {
+    if (node === null || typeof node !== "object") return undefined;
+    node = node[key];
+  }
+  return node;
+}
+
+function setPath(obj, path, value) {
+  let node = obj;
+  path.slice(0, -1).forEach((key, i) => {
+    if (node[key] === null || typeof node[key] !== "object") node[key] = typeof path[i + 1] === "number" ? [] : {};
+    node = node[key];
+  });
+  node[path[path.length - 1]] = value;
+}
+
+function shownValue(field, value) {
+  if (value === undefined || value === null) return "";
+  if (field.type === LIST) return Array.isArray(value) ? value.join(", ") : String(value);
+  return String(value);
+}
+
+/** A field's text as case JSON: numbers where they parse, the text itself where not (the API then
+ * says what is wrong, at that field). */
+function parsedValue(field, text) {
+  const t = text.trim();
+  const number = (s) => (s !== "" && Number.isFinite(Number(s)) ? Number(s) : s);
+  if (field.type === TEXT || field.type === SELECT) return text;
+  if (field.type === LIST) return t === "" ? [] : t.split(/[,;\s]+/).filter(Boolean).map(number);
+  return number(t);
+}
+
+function localProblem(field, value) {
+  const bad = (v) => typeof v === "string";
+  if (field.type === LIST && Array.isArray(value) && value.some(bad)) return "every span must be a number";
+  if ((field.type === NUMBER || field.type === INT) && bad(value)) return value === "" ? "a value is needed" : "not a number";
+  if (field.type === INT && !Number.isInteger(value)) return "a whole number is needed";
+  return "";
+}
+
+const formInputs = [];  // {field, input, wrap, error, kmh}
+let formShape = "";
+
+function shapeOf(caseDoc) { return formGroups(caseDoc).map((g) => g.legend + (g.note || "")).join("|"); }
+
+function fieldInput(field, id) {
+  if (field.type === SELECT) return el("select", { id }, field.options.map(([v, t]) => el("option", { value: v, text: t })));
+  return el("input", {
+    id, type: "text", autocomplete: "off", spellcheck: "false",
+    inputmode: field.type === TEXT ? undefined : field.type === INT ? "numeric" : "decimal",
+  });
+}
+
+function bridgeTools(group, n) {
+  return el("span", { class: "card-tools" },
+    el("button", { type: "button", class: "link", text: "add a bridge", onclick: () => addBridge(group.bridge) }),
+    n > 1 ? el("button", { type: "button", class: "link danger", text: "remove", onclick: () => removeBridge(group.bridge) })
+      : null);
+}
+
+export function renderForm() {
+  const groups = formGroups(state.case);
+  formShape = shapeOf(state.case);
+  formInputs.length = 0;
+  const root = $("form-fields");
+  root.replaceChildren();
+  const bridges = groups.filter((g) => g.bridge !== undefined).length;
+  for (const group of groups) {
+    const grid = el("div", { class: group.cols === 3 ? "grid3" : group.cols === 2 ? "grid2" : "" });
+    const legend = el("legend", {}, group.legend);
+    if (group.bridge !== undefined) legend.append(" ", bridgeTools(group, bridges));
+    root.append(el("fieldset", {}, legend, group.note ? el("p", { class: "note", text: group.note }) : null, grid));
+    for (const field of group.fields) {
+      const id = "f-" + field.path.join("-");
+      const labelText = field.unit ? [field.label, " ", el("span", { class: "unit", text: `[${field.unit}]` })] : [field.label];
+      const input = fieldInput(field, id);
+      const error = el("p", { class: "field-error", role: "alert", hidden: true });
+      const speed = field.speed ? el("span", { class: "kmh note" }) : null;
+      const wrap = el("div", { class: "field" + (field.wide ? " wide" : ""), title: field.title },
+        el("label", { for: id }, ...labelText), input, speed, error);
+      if (field.wide && group.cols > 1) wrap.classList.add("span-all");
+      const entry = { field, input, wrap, error, speed };
+      input.addEventListener("input", () => onFieldInput(entry));
+      input.addEventListener("change", () => onFieldInput(entry));
+      formInputs.push(entry);
+      grid.append(wrap);
+    }
+  }
+  syncForm();
+}
+
+/** The km/h of a speed field's value, under it (the case gives speeds in m/s). */
+function showKmh(entry) {
+  if (!entry.speed) return;
+  const v = getPath(state.case || {}, entry.field.path);
+  entry.speed.textContent = typeof v === "number" && Number.isFinite(v) ? `= ${fmt(kmh(v))} km/h` : "";
+}
+
+/** Put the case's values into the form (the field being typed in keeps its text). */
+function syncForm() {
+  if (shapeOf(state.case) !== formShape) return renderForm();
+  for (const entry of formInputs) {
+    showKmh(entry);
+    if (document.activeElement === entry.input) continue;
+    const value = shownValue(entry.field, getPath(state.case || {}, entry.field.path));
+    if (entry.input.value !== value) entry.input.value = value;
+  }
+}
+
+function writeJson() {
+  const text = state.case ? JSON.stringify(state.case, null, 2) : "";
+  if ($("case-json").value !== text) $("case-json").value = text;
+  $("json-error").hidden = true;
+  $("case-json").classList.remove("invalid");
+}
+
+function onFieldInput(entry) {
+  if (!state.case) state.case = {};
+  const { field, input } = entry;
+  if (field.optional && input.value.trim() === "") {
+    const parent = getPath(state.case, field.path.slice(0, -1));
+    if (parent && typeof parent === "object") delete parent[field.path[field.path.length - 1]];
+    setFieldError(entry, "");
+  } else {
+    const value = parsedValue(field, input.value);
+    setPath(state.case, field.path, value);
+    setFieldError(entry, localProblem(field, value));
+  }
+  showKmh(entry);
+  writeJson();
+}
+
+function addBridge(i) {
+  if (!Array.isArray(state.case.bridges)) state.case.bridges = [{}];
+  const copy = JSON.parse(JSON.stringify(state.case.bridges[i] || {}));
+  state.case.bridges.splice(i + 1, 0, copy);
+  writeJson();
+  renderForm();
+}
+
+function removeBridge(i) {
+  state.case.bridges.splice(i, 1);
+  writeJson();
+  renderForm();
+}
+
+let jsonTimer = null;
+
+/** Stop a pending JSON -> form update (the JSON is read as it is now). */
+export function flushJson() { clearTimeout(jsonTimer); }
+
+export function showJsonError(message) {
+  $("json-view").open = true;
+  $("json-error").textContent = message;
+  $("json-error").hidden = false;
+  $("case-json").classList.add("invalid");
+}
+
+function onJsonInput() {
+  clearTimeout(jsonTimer);
+  jsonTimer = setTimeout(() => {
+    try {
+      state.case = parseObject($("case-json").value);
+      $("json-error").hidden = true;
+      $("case-json").classList.remove("invalid");
+      clearErrors();
+      syncForm();
+    } catch (err) {
+      $("json-error").textContent = `Not valid JSON: ${err.message}`;
+      $("json-error").hidden = false;
+      $("case-json").classList.add("invalid");
+    }
+  }, 250);
+}
+
+/** ``text`` as a JSON object (a case is one), or an Error saying why not. */
+export function parseObject(text) {
+  const value = JSON.parse(text);
+  if (value === null || typeof value !== "object" || Array.isArray(value)) throw new Error("a case is a JSON object");
+  return value;
+}
+
+function useCase(doc, note) {
+  state.case = JSON.parse(JSON.stringify(doc));
+  clearErrors();
+  writeJson();
+  renderForm();
+  $("source-note").textContent = note || "";
+}
+
+export async function loadExamples() {
+  try {
+    const list = await api("GET", "/v1/examples");
+    state.examples = list.data || [];
+  } catch (err) {
+    state.examples = [];
+    $("source-note").textContent = `The example cases could not be loaded: ${err.message}`;
+    return;
+  }
+  const select = $("example");
+  for (const example of state.examples) select.append(el("option", { value: example.id, text: example.name }));
+  const first = state.examples.find((e) => e.id === "lou2007-verification") || state.examples[0];
+  if (first && !state.case) {
+    select.value = first.id;
+    useCase(first.case, `Example ${first.id}.json loaded: edit it below or pick another.`);
+  }
+}
+
+function onExample() {
+  const example = state.examples.find((e) => e.id === $("example").value);
+  if (example) useCase(example.case, `Example ${example.id}.json loaded.`);
+}
+
+function onUpload() {
+  const file = $("upload").files[0];
+  if (!file) return;
+  if (file.size > 1_000_000) {
+    $("source-note").textContent = `${file.name} is larger than 1 MB: not a case.`;
+    return;
+  }
+  file.text().then((text) => {
+    try {
+      const doc = parseObject(text);
+      $("example").value = "";
+      useCase(doc, `${file.name} loaded.`);
+    } catch (err) {
+      $("source-note").textContent = `${file.name} is not valid JSON: ${err.message}`;
+    }
+  });
+  $("upload").value = "";
+}
+
+// ------------------------------------------------------------------ validation errors
+
+function setFieldError(entry, message) {
+  entry.wrap.classList.toggle("invalid", !!message);
+  entry.error.hidden = !message;
+  entry.error.textContent = message || "";
+}
+
+export function clearErrors() {
+  for (const entry of formInputs) setFieldError(entry, "");
+  $("errors").hidden = true;
+  $("errors").replaceChildren();
+}
+
+/** The form field an error of the job request points into: the one with the most keys that begin the
+ * error's ``loc`` after ``case`` (the request is ``{"case": …}``), if any. */
+function fieldFor(loc) {
+  if (!Array.isArray(loc) || loc[0] !== "case") return null;
+  const keys = loc.slice(1);
+  let best = null;
+  for (const entry of formInputs) {
+    const path = entry.field.path;
+    const inside = path.length <= keys.length && path.every((k, i) => k === keys[i]);
+    if (inside && (!best || path.length > best.field.path.length)) best = entry;
+  }
+  return best;
+}
+
+/** The API's problems ({loc, path, msg}) at their fields and, with their paths, in one list. */
+export function showErrors(errors, title) {
+  clearErrors();
+  const messages = new Map();
+  const list = el("ul");
+  let first = null;
+  for (const error of errors) {
+    const entry = fieldFor(error.loc);
+    if (entry) {
+      const item = error.loc[entry.field.path.length + 1];  // the k-th value of a list field (the spans)
+      const where = typeof item === "number" ? `#${item + 1}: ` : "";
+      messages.set(entry, (messages.get(entry) ? messages.get(entry) + "; " : "") + where + error.msg);
+      first = first || entry;
+    }
+    list.append(el("li", {}, el("code", { text: error.path || "$" }), " ", error.msg, entry ? "" : " (edit it in the case JSON)"));
+  }
+  for (const [entry, text] of messages) setFieldError(entry, text);
+  const box = $("errors");
+  box.replaceChildren(el("strong", { text: title || `The API refused the case: ${plural(errors.length, "problem")}` }), list);
+  box.hidden = false;
+  if (first) first.input.scrollIntoView({ block: "center", behavior: "smooth" });
+  else $("json-view").open = true;
+}
+
+export function startCaseForm() {
+  $("example").addEventListener("change", onExample);
+  $("upload").addEventListener("change", onUpload);
+  $("case-json").addEventListener("input", onJsonInput);
+  renderForm();
+}

@@ -1,0 +1,340 @@
+/* The Results view of the selected job: its head (status, progress, downloads), the bridges' natural
+ * frequencies and resonance speeds, the code checks, and one interactive plot per plot the API draws
+ * for it (GET /v1/jobs/{id}/plots: the server's list, in its order), redrawn as speeds arrive. */
+
+import { $, el, saveBlob, setOptions, toast } from "./dom.js";
+import { api } from "./api.js";
+import { quantity } from "./config.js";
+import { trainForm } from "./caseform.js";
+import { renderChecks } from "./checks.js";
+import { caseName, documentOf, ensureCase, figuresOf, partialQuery, progressText } from "./data.js";
+import { fmt, kmh, shortId, speedRangeText, when } from "./format.js";
+import { COLORS, SPEED_HOVER, hasNumbers, line, paddedRange, plain, purge, scaled, speedPlot } from "./plots.js";
+import { state } from "./state.js";
+
+function monitorLabel(name, mon) {
+  if (!mon) return name;
+  if (mon.on === "vehicle") {
+    const which = mon.vehicle === 0 ? "leading vehicle" : mon.vehicle === -1 ? "trailing vehicle" : `vehicle ${mon.vehicle}`;
+    const point = { cg: "car body at its CG", rear_bogie: "car body over the rear bogie",
+                    front_bogie: "car body over the front bogie" }[mon.point] || mon.point;
+    return `${name} — ${which}, ${point}`;
+  }
+  const where = mon.x !== undefined && mon.x !== null ? ` at x = ${fmt(mon.x)} m` : "";
+  return `${name} — ${mon.on === "rail" ? "rail" : "bridge deck"}${where}`;
+}
+
+/** The part of a vehicle monitor's label after its name (``leading vehicle, car body at its CG``). */
+export function vehiclePart(name, mon) { return monitorLabel(name, mon).split(" — ")[1]; }
+
+/** The train governing each speed's ``stat`` of an envelope's ``block`` (``governing_train``), or null. */
+function governingTrains(block, stat) {
+  const trains = block && block.governing_train && block.governing_train[stat];
+  return Array.isArray(trains) && trains.some((t) => t !== null && t !== undefined) ? trains : null;
+}
+
+function hover(label, unit, trains = false) {
+  return `${SPEED_HOVER}<br>${label} = %{y:.5~g}${unit ? " " + unit : ""}${trains ? "%{text}" : ""}<extra>%{fullData.name}</extra>`;
+}
+
+/** The hover of ``stat``: of an envelope over trains (``governing_train``), also the train at each speed. */
+function byTrain(block, stat, label, unit) {
+  const trains = governingTrains(block, stat);
+  return trains ? { hovertemplate: hover(label, unit, true), text: trains.map((t) => (t ? `<br>governing train: ${plain(t)}` : "")) }
+    : { hovertemplate: hover(label, unit) };
+}
+
+/** The lines of one of the API's plots (``figure``: {name, monitor, quantity, kind}) from the document. */
+function figureData(doc, figure) {
+  const x = doc.speeds || [];
+  const q = quantity(figure.quantity);
+  if (figure.quantity === "contact") {
+    const c = doc.contact;
+    return {
+      title: `${q.label}, over all wheels`, yTitle: `${q.label} [${q.unit}]`,
+      traces: [
+        line("min over the wheels", x, scaled(c.min_force, q.scale), COLORS[0], { hovertemplate: hover("min", q.unit) }),
+        line("max over the wheels", x, scaled(c.max_force, q.scale), COLORS[1], { hovertemplate: hover("max", q.unit) }),
+      ],
+    };
+  }
+  const block = doc.monitors[figure.monitor][figure.quantity];
+  if (figure.kind === "dmf") {
+    const traces = [line("DMF = max / static max", x, block.dmf, COLORS[0], byTrain(block, "dmf", "DMF", ""))];
+    if (hasNumbers(block.dmf_min)) {
+      traces.push(line("min / static min", x, block.dmf_min, COLORS[1], byTrain(block, "dmf_min", "DMF of the minimum", "")));
+    }
+    const statics = [`static max ${fmt(block.static_max * q.scale)} ${q.unit}`];
+    if (block.static_min) statics.push(`static min ${fmt(block.static_min * q.scale)} ${q.unit}`);
+    return { title: `DMF of the ${q.label}`, note: statics.join(", "), yTitle: `DMF of the ${q.label} [–]`, traces };
+  }
+  if ("max_abs" in block) {
+    return {
+      title: `peak ${q.label}`, yTitle: `max |a| [${q.unit}]`,
+      traces: [line("max |a|", x, scaled(block.max_abs, q.scale), COLORS[0], byTrain(block, "max_abs", "max |a|", q.unit))],
+    };
+  }
+  return {
+    title: `peak ${q.label}`, yTitle: `${q.label} [${q.unit}]`,
+    traces: [
+      line("max", x, scaled(block.max, q.scale), COLORS[0], byTrain(block, "max", "max", q.unit)),
+      line("min", x, scaled(block.min, q.scale), COLORS[1], byTrain(block, "min", "min", q.unit)),
+    ],
+  };
+}
+
+// ------------------------------------------------------------------ resonance speeds
+
+/** The vehicle length d = L1 + L2 + Ld of the case's train, or why there is none. */
+function vehicleLength(caseDoc) {
+  const form = trainForm(caseDoc);
+  if (form === "library") return { why: `the train is the load model ${caseDoc.train.library}, whose lengths the case does not give` };
+  const parts = [];
+  if (form === "consist") {
+    const vehicles = caseDoc.train.vehicles || [];
+    vehicles.forEach((v, k) => {
+      const next = (v && v.count > 1) || k + 1 < vehicles.length;
+      if (next && v && v.geometry) parts.push([v.geometry.L1, v.geometry.L2, v.Ld]);
+    });
+  } else if (caseDoc && caseDoc.vehicle && caseDoc.vehicle.geometry && caseDoc.train) {
+    parts.push([caseDoc.vehicle.geometry.L1, caseDoc.vehicle.geometry.L2, caseDoc.train.Ld]);
+  }
+  const lengths = parts.filter((p) => p.every(Number.isFinite)).map(([L1, L2, Ld]) => ({ L1, L2, Ld, d: L1 + L2 + Ld }));
+  if (!lengths.length) return { why: "the case gives no vehicle length (one vehicle, or no geometry)" };
+  if (lengths.some((x) => Math.abs(x.d - lengths[0].d) > 1e-9)) return { why: "the vehicles of this consist differ in length" };
+  return lengths[0];
+}
+
+/** v_n = d·f1/n for each bridge (d = L1 + L2 + Ld, the vehicle length), n = 1, 2, … */
+function resonanceSpeeds(doc, caseDoc) {
+  const length = vehicleLength(caseDoc);
+  if (!("d" in length)) return { why: length.why, bridges: [] };
+  const seen = new Set();
+  const out = [];
+  for (const mode of doc.bridge_modes || []) {
+    const f1 = (mode.frequency_hz || [])[0];
+    if (!Number.isFinite(f1) || seen.has(f1.toPrecision(6))) continue;
+    seen.add(f1.toPrecision(6));
+    out.push({ bridge: mode.bridge, f1, speeds: Array.from({ length: 10 }, (_, i) => ({ n: i + 1, v: (length.d * f1) / (i + 1) })) });
+  }
+  return { ...length, bridges: out };
+}
+
+function speedRange(job, doc) {
+  const speeds = (job && job.speeds && job.speeds.length ? job.speeds : doc && doc.speeds) || [];
+  if (!speeds.length) return null;
+  return [Math.min(...speeds), Math.max(...speeds)];
+}
+
+const inside = (range, v) => range && v >= range[0] - 1e-9 && v <= range[1] + 1e-9;
+
+function resonanceMarks(reso, range) {
+  if (!reso || !range || !$("show-resonance").checked) return { shapes: [], annotations: [] };
+  const shapes = [], annotations = [];
+  for (const b of reso.bridges) {
+    for (const { n, v } of b.speeds.filter(({ v }) => inside(range, v))) {
+      shapes.push({ type: "line", xref: "x", yref: "paper", x0: v, x1: v, y0: 0, y1: 1, line: { color: "#8a94a3", width: 1, dash: "dot" } });
+      annotations.push({ xref: "x", yref: "paper", x: v, y: 1, yanchor: "top", xanchor: "left", showarrow: false,
+                         font: { size: 10, color: "#5b6676" }, bgcolor: "rgba(255,255,255,0.8)",
+                         text: reso.bridges.length > 1 ? `n=${n} (b${b.bridge})` : `n=${n}` });
+    }
+  }
+  return { shapes, annotations };
+}
+
+// ------------------------------------------------------------------ the plots
+
+const figures = new Map();  // plot name -> {card, plot, heading, note, monitor}
+let figuresJob = null;
+
+export function clearFigures() {
+  for (const { plot } of figures.values()) purge(plot);
+  figures.clear();
+  $("plots").replaceChildren();
+  figuresJob = null;
+}
+
+/** A plot as PNG or SVG, drawn by the server in the units shown here (``units=display``). */
+async function downloadPlot(job, figure, format) {
+  const query = new URLSearchParams(partialQuery(job));
+  query.set("units", "display");
+  try {
+    saveBlob(await api("GET", `${figure[format]}?${query}`, { as: "blob" }), `${figure.name}.${format}`);
+  } catch (err) {
+    toast(`No ${format.toUpperCase()}: ${err.message}`, true);
+  }
+}
+
+function figureCard(job, doc, figure) {
+  if (![...figures.values()].some((f) => f.monitor === figure.monitor)) {
+    const title = figure.monitor ? monitorLabel(figure.monitor, doc.monitors[figure.monitor]) : "wheel–rail contact";
+    $("plots").append(el("h3", { class: "group-title", dataset: { monitor: figure.monitor || "" }, text: title }));
+  }
+  const plot = el("div", { class: "plot" });
+  const note = el("span", { class: "note" });
+  const heading = el("h3", {});
+  const button = (format) => el("button", { type: "button", class: "small", text: format.toUpperCase(),
+    title: `download as ${format.toUpperCase()} (drawn by the server, in these units)`,
+    onclick: () => downloadPlot(state.jobs.get(job.id) || job, figure, format) });
+  const card = el("div", { class: "card", dataset: { figure: figure.name, monitor: figure.monitor || "" } },
+    el("div", { class: "card-head" }, heading, el("span", { class: "card-tools" }, button("png"), button("svg"))),
+    note, plot);
+  $("plots").append(card);
+  return { card, plot, heading, note, monitor: figure.monitor || "" };
+}
+
+function drawFigures(job, doc, list) {
+  if (figuresJob !== job.id) clearFigures();
+  figuresJob = job.id;
+  const reso = resonanceSpeeds(doc, state.cases.get(job.case_id));
+  const range = speedRange(job, doc);
+  const marks = resonanceMarks(reso, range);
+  const filter = $("monitor-filter").value;
+  for (const figure of list) {
+    let fig = figures.get(figure.name);
+    if (!fig) {
+      fig = figureCard(job, doc, figure);
+      figures.set(figure.name, fig);
+    }
+    const data = figureData(doc, figure);
+    fig.heading.textContent = `${figure.monitor ? figure.monitor + " · " : ""}${data.title}`;
+    fig.note.textContent = data.note || "";
+    fig.card.hidden = Boolean(filter) && fig.monitor !== filter;
+    speedPlot(fig.plot, data.traces, data.yTitle, {
+      range: range ? paddedRange(...range) : undefined, uirevision: figure.name,
+      shapes: marks.shapes, annotations: marks.annotations,
+    });
+  }
+  for (const title of $("plots").querySelectorAll(".group-title")) title.hidden = !!filter && title.dataset.monitor !== filter;
+}
+
+/** Redraw the selected job's plots (the monitor filter or the resonance marks changed). */
+function redraw() {
+  const job = state.jobs.get(state.selected);
+  const doc = job && state.docs.get(job.id);
+  const list = job && state.figures.get(job.id);
+  if (doc && list) drawFigures(job, doc.value, list.value.data);
+}
+
+// ------------------------------------------------------------------ the facts
+
+function renderModes(doc) {
+  const modes = $("modes");
+  modes.replaceChildren(el("tr", {}, el("th", { text: "bridge" }), el("th", { text: "f₁ [Hz]" }),
+    el("th", { text: "f₂ [Hz]" }), el("th", { text: "f₃ [Hz]" }), el("th", { text: "ω₁ [rad/s]" })));
+  for (const m of (doc && doc.bridge_modes) || []) {
+    const f = m.frequency_hz || [];
+    modes.append(el("tr", {}, el("td", { text: String(m.bridge) }), ...[0, 1, 2].map((i) => el("td", { text: fmt(f[i], 4) })),
+      el("td", { text: fmt((m.omega || [])[0], 5) })));
+  }
+}
+
+function renderResonance(job, doc) {
+  const caseDoc = state.cases.get(job.case_id);
+  const reso = doc && caseDoc ? resonanceSpeeds(doc, caseDoc) : null;
+  const table = $("resonance");
+  table.replaceChildren();
+  if (!reso || reso.why) {
+    $("resonance-note").textContent = reso ? `Not shown: ${reso.why}.` : "";
+    return;
+  }
+  const range = speedRange(job, doc);
+  $("resonance-note").textContent =
+    `d = L1 + L2 + Ld = ${fmt(reso.L1)} + ${fmt(reso.L2)} + ${fmt(reso.Ld)} = ${fmt(reso.d)} m, ` +
+    reso.bridges.map((b) => `f₁ = ${fmt(b.f1)} Hz${reso.bridges.length > 1 ? ` (bridge ${b.bridge})` : ""}`).join(", ") +
+    (range ? `; in bold: within this job's ${speedRangeText(range)}` : "");
+  const N = 8;
+  table.append(el("tr", {}, el("th", { text: "n" }), ...Array.from({ length: N }, (_, i) => el("th", { text: String(i + 1) }))));
+  for (const b of reso.bridges) {
+    const tag = reso.bridges.length > 1 ? ` (b${b.bridge})` : "";
+    for (const [label, unit] of [["v [m/s]", (v) => v], ["v [km/h]", kmh]]) {
+      table.append(el("tr", {}, el("th", { text: label + tag }),
+        ...b.speeds.slice(0, N).map(({ v }) => el("td", { class: inside(range, v) ? "in-range" : "", text: fmt(unit(v), 4) }))));
+    }
+  }
+}
+
+function renderWarnings(doc) {
+  $("r-warnings").replaceChildren(...((doc && doc.warnings) || []).map((w) =>
+    el("li", { text: typeof w === "string" ? w : w.text || w.message || JSON.stringify(w) })));
+}
+
+function renderMonitorFilter(doc) {
+  setOptions($("monitor-filter"), [["", "all monitors"],
+    ...Object.entries(doc.monitors || {}).map(([n, mon]) => [n, monitorLabel(n, mon)])]);
+}
+
+function renderJobHead(job) {
+  $("results-empty").hidden = true;
+  $("results").hidden = false;
+  $("r-name").textContent = caseName(job);
+  $("r-status").textContent = job.status;
+  $("r-status").className = `status ${job.status}`;
+  const range = speedRange(job, null);
+  $("r-meta").textContent = [
+    `job ${job.id}`,
+    range ? `${job.speeds.length} speeds, ${speedRangeText(range)}` : "",
+    `submitted ${when(job.created_at)}`,
+    job.finished_at ? `finished ${when(job.finished_at)}` : "",
+  ].filter(Boolean).join(" · ");
+  $("r-error").hidden = !job.error || job.status === "cancelled";
+  $("r-error").textContent = job.error || "";
+  const p = $("r-progress");
+  p.max = Math.max(job.progress.total, 1);
+  p.value = job.progress.done;
+  $("r-progress-text").textContent = progressText(job);
+}
+
+/** The selected job's view, from what the API has now. */
+export async function refreshSelected() {
+  const job = state.selected && state.jobs.get(state.selected);
+  if (!job) return;
+  renderJobHead(job);
+  await ensureCase(job.case_id).catch(() => null);
+  $("r-name").textContent = caseName(job);
+  const [doc, list] = await Promise.all([documentOf(job.id), figuresOf(job.id)]);
+  renderModes(doc);
+  renderResonance(job, doc);
+  renderWarnings(doc);
+  renderChecks(doc);
+  if (doc && list) {
+    renderMonitorFilter(doc);
+    drawFigures(job, doc, list);
+  } else {
+    clearFigures();
+    $("plots").append(el("p", { class: "placeholder", text: "Waiting for the first speed…" }));
+  }
+}
+
+/** Another job is selected: nothing of the last one stays. */
+export function resetResults() {
+  clearFigures();
+  $("monitor-filter").value = "";
+}
+
+async function downloadResults(kind) {
+  const job = state.selected && state.jobs.get(state.selected);
+  if (!job) return;
+  try {
+    if (kind === "case") {
+      const doc = await ensureCase(job.case_id);
+      saveBlob(new Blob([JSON.stringify(doc, null, 2)], { type: "application/json" }), `case-${shortId(job.case_id)}.json`);
+    } else if (kind === "csv") {
+      saveBlob(await api("GET", `/v1/jobs/${job.id}/results.csv${partialQuery(job)}`, { as: "blob" }), `results-${shortId(job.id)}.csv`);
+    } else {
+      const text = await api("GET", `/v1/jobs/${job.id}/results${partialQuery(job)}`, { as: "text" });
+      saveBlob(new Blob([text], { type: "application/json" }), `results-${shortId(job.id)}.json`);
+    }
+  } catch (err) {
+    toast(`Download failed: ${err.message}`, true);
+  }
+}
+
+/** ``onFilter()`` is told when the monitor filter changes. */
+export function startResults(onFilter) {
+  $("dl-json").addEventListener("click", () => downloadResults("json"));
+  $("dl-csv").addEventListener("click", () => downloadResults("csv"));
+  $("dl-case").addEventListener("click", () => downloadResults("case"));
+  $("monitor-filter").addEventListener("change", () => { redraw(); onFilter(); });
+  $("show-resonance").addEventListener("change", redraw);
+}

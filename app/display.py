@@ -1,0 +1,94 @@
+"""The units the dashboard shows, and the plots drawn in them (``?units=display`` on the plot routes).
+
+The API works in SI: displacement m, acceleration m/s², bending moment N m, force N, speed m/s.
+An engineer reads a deflection in mm, a moment in kN·m, a force in kN and a design speed in km/h,
+so the dashboard shows those (:data:`UNITS`; speeds in m/s with km/h beside them), and the PNG and
+SVG it downloads are drawn in the same units: :func:`in_units` scales a results document before
+:mod:`solver.plots` draws it, and :func:`figure_bytes` adds a km/h axis along the top of every plot
+against speed.  A figure filed from the dashboard reads as the screen did.
+
+``GET /dashboard/config.json`` (app/dashboard/routes.py) hands :data:`UNITS` to the page, so the
+screen and the downloads take their units from here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from matplotlib.axes import Axes
+
+from solver import plots
+
+#: 1 m/s = 3.6 km/h.
+KMH_PER_MS = 3.6
+
+#: ``si``: the API's units (the default of every plot route); ``display``: the dashboard's.
+Units = Literal["si", "display"]
+
+
+@dataclass(frozen=True)
+class DisplayUnit:
+    """A quantity as the dashboard shows it: ``shown = SI value × scale``, written ``symbol``."""
+
+    label: str
+    symbol: str
+    scale: float
+
+
+#: The dashboard's unit of each quantity of a results document (and of a time history).
+UNITS = {
+    "displacement": DisplayUnit(plots.QUANTITY_LABELS["displacement"], "mm", 1e3),
+    "acceleration": DisplayUnit(plots.QUANTITY_LABELS["acceleration"], "m/s²", 1.0),
+    "moment": DisplayUnit(plots.QUANTITY_LABELS["moment"], "kN·m", 1e-3),
+    "contact": DisplayUnit("wheel–rail contact force", "kN", 1e-3),
+}
+
+#: The entries of a monitor's quantity (and of ``contact``) that carry its unit; DMFs are ratios.
+DIMENSIONED = ("max", "min", "max_abs", "filtered_max_abs", "static_max", "static_min",
+               "min_force", "max_force", "track_min_force", "track_max_force")
+
+
+def speed_text(v: float) -> str:
+    """``96 m/s (345.6 km/h)``."""
+    return f"{v:g} m/s ({v * KMH_PER_MS:.5g} km/h)"
+
+
+def _times(value, scale: float):
+    if isinstance(value, list):
+        return [None if v is None else v * scale for v in value]
+    return None if value is None else value * scale
+
+
+def _scaled(block: dict, unit: DisplayUnit) -> dict:
+    return {**{k: _times(v, unit.scale) if k in DIMENSIONED else v for k, v in block.items()}, "unit": unit.symbol}
+
+
+def in_units(document: dict, units: Units) -> dict:
+    """The results document in ``units``: for ``display`` a copy whose monitors' displacements,
+    accelerations and moments (with their static references) and contact forces are scaled to
+    :data:`UNITS`, each block's ``unit`` the symbol shown; DMFs, speeds and the rest unchanged."""
+    if units == "si":
+        return document
+    monitors = {name: {q: _scaled(v, UNITS[q]) if q in UNITS and isinstance(v, dict) else v for q, v in entry.items()}
+                for name, entry in document["monitors"].items()}
+    out = {**document, "monitors": monitors}
+    if isinstance(document.get("contact"), dict):
+        out["contact"] = _scaled(document["contact"], UNITS["contact"])
+    return out
+
+
+def add_kmh_axis(ax: Axes) -> Axes:
+    """A second speed axis along the top of ``ax`` (whose x axis is the speed in m/s), in km/h."""
+    top = ax.secondary_xaxis("top", functions=(lambda v: v * KMH_PER_MS, lambda k: k / KMH_PER_MS))
+    top.set_xlabel("train speed v [km/h]", fontsize=8)
+    top.tick_params(labelsize=8)
+    return top
+
+
+def figure_bytes(ax: Axes, fmt: str, units: Units) -> bytes:
+    """A plot against speed as ``png`` or ``svg`` bytes; in ``display`` units with the km/h axis."""
+    if units == "display":
+        add_kmh_axis(ax)
+    return plots.figure_bytes(ax.figure, fmt)
+
