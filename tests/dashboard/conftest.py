@@ -8,6 +8,8 @@
   is recorded (``page.requests``, ``page.console``, ``page.errors``).
 * ``artifacts`` — where the screenshots of a run go: ``$TTBI_TEST_ARTIFACTS``, or ``tmp/artifacts``
   under the pytest temporary folder.
+
+Every test that uses the browser is marked ``browser`` (``pytest -m "not browser"`` leaves them out).
 """
 
 from __future__ import annotations
@@ -21,6 +23,12 @@ import pytest
 from service.support import SHARED_REDIS, Service
 
 from .support import CHROMIUM, CHROMIUM_ARGS, TOKEN, VIEWPORT
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if "browser" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.browser)
 
 
 def _service(tmp_path_factory, **settings: str) -> Service:

@@ -64,4 +64,5 @@ def test_studies_view_submits_a_study_and_overlays_its_variants(service, page, a
         page.click("#study-svg")
     svg = open(download.value.path(), encoding="utf-8").read()
     assert "<svg" in svg and all(label in svg for label in LABELS)
+    assert "train speed v [km/h]" in svg and "[m/s²]" in svg  # the units on screen
     assert_clean(page)
