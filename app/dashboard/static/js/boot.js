@@ -49,8 +49,12 @@
   // the modules load and run (a syntax error, a missing export), before the start is done
   window.addEventListener("error", (event) => {
     const target = event.target;
-    if (target instanceof HTMLScriptElement) fail(`${new URL(target.src).pathname} (or a module it imports) did not load`);
-    else if (event instanceof ErrorEvent) fail(`${event.message}${event.filename ? ` (${new URL(event.filename).pathname}:${event.lineno})` : ""}`);
+    if (target instanceof HTMLScriptElement) {
+      fail(`${new URL(target.src).pathname} (or a module it imports) did not load`);
+    } else if (event instanceof ErrorEvent) {
+      const where = event.filename ? ` (${new URL(event.filename).pathname}:${event.lineno})` : "";
+      fail(`${event.message}${where}`);
+    }
   }, true);
 
   window.ttbiBoot = {

@@ -29,7 +29,8 @@ function formGroups(caseDoc) {
         { path: ["bridges", i, "spans"], label: "Spans (comma-separated)", unit: "m", type: LIST, wide: true },
         { path: ["bridges", i, "E"], label: "E", unit: "Pa", type: NUMBER, title: "Young's modulus of the deck" },
         { path: ["bridges", i, "I"], label: "I", unit: "m⁴", type: NUMBER, title: "second moment of area of the deck" },
-        { path: ["bridges", i, "mass_per_length"], label: "mass", unit: "kg/m", type: NUMBER, title: "deck mass per length" },
+        { path: ["bridges", i, "mass_per_length"], label: "mass", unit: "kg/m", type: NUMBER,
+          title: "deck mass per length" },
         { path: ["bridges", i, "damping_ratio"], label: "damping ratio ζ", unit: "–", type: NUMBER,
           title: "Rayleigh damping ratio of the bare bridge (eq. 20)" },
       ],
@@ -65,23 +66,24 @@ function trainGroup(caseDoc) {
       legend: "Train (a load model)", cols: 2, fields: [
         { path: ["train", "library"], label: "Load model", type: SELECT, wide: true,
           options: config.trains.map((t) => [t.name, t.label]) },
-        { path: ["train", "model"], label: "Vehicle model", type: SELECT, options: [["", "(default)"], ...VEHICLE_MODELS],
-          optional: true },
+        { path: ["train", "model"], label: "Vehicle model", type: SELECT, optional: true,
+          options: [["", "(default)"], ...VEHICLE_MODELS] },
         { path: ["train", "n_vehicles"], label: "Vehicles", unit: "–", type: INT, optional: true },
       ],
     };
   }
   if (form === "consist") {
     const n = (caseDoc.train.vehicles || []).reduce((sum, v) => sum + (Number(v && v.count) || 1), 0);
-    return { legend: "Train (a consist)", cols: 1, note: `${n} vehicles in running order, each its own: edit them in the case JSON.`,
-             fields: [] };
+    const note = `${n} vehicles in running order, each its own: edit them in the case JSON.`;
+    return { legend: "Train (a consist)", cols: 1, note, fields: [] };
   }
   return {
     legend: "Train", cols: 2, fields: [
       { path: ["vehicle", "model"], label: "Vehicle model", type: SELECT, options: VEHICLE_MODELS, wide: true },
       { path: ["train", "n_vehicles"], label: "Vehicles", unit: "–", type: INT },
       { path: ["train", "Ld"], label: "Ld", unit: "m", type: NUMBER,
-        title: "rear bogie centre of a vehicle to the front bogie centre of the next (vehicle length d = L1 + L2 + Ld)" },
+        title: "rear bogie centre of a vehicle to the front bogie centre of the next "
+               + "(vehicle length d = L1 + L2 + Ld)" },
     ],
   };
 }
@@ -123,7 +125,9 @@ function parsedValue(field, text) {
 function localProblem(field, value) {
   const bad = (v) => typeof v === "string";
   if (field.type === LIST && Array.isArray(value) && value.some(bad)) return "every span must be a number";
-  if ((field.type === NUMBER || field.type === INT) && bad(value)) return value === "" ? "a value is needed" : "not a number";
+  if ((field.type === NUMBER || field.type === INT) && bad(value)) {
+    return value === "" ? "a value is needed" : "not a number";
+  }
   if (field.type === INT && !Number.isInteger(value)) return "a whole number is needed";
   return "";
 }
@@ -134,7 +138,9 @@ let formShape = "";
 function shapeOf(caseDoc) { return formGroups(caseDoc).map((g) => g.legend + (g.note || "")).join("|"); }
 
 function fieldInput(field, id) {
-  if (field.type === SELECT) return el("select", { id }, field.options.map(([v, t]) => el("option", { value: v, text: t })));
+  if (field.type === SELECT) {
+    return el("select", { id }, field.options.map(([v, t]) => el("option", { value: v, text: t })));
+  }
   return el("input", {
     id, type: "text", autocomplete: "off", spellcheck: "false",
     inputmode: field.type === TEXT ? undefined : field.type === INT ? "numeric" : "decimal",
@@ -144,11 +150,11 @@ function fieldInput(field, id) {
 function bridgeTools(group, n) {
   return el("span", { class: "card-tools" },
     el("button", { type: "button", class: "link", text: "add a bridge", onclick: () => addBridge(group.bridge) }),
-    n > 1 ? el("button", { type: "button", class: "link danger", text: "remove", onclick: () => removeBridge(group.bridge) })
-      : null);
+    n > 1 ? el("button", { type: "button", class: "link danger", text: "remove",
+                           onclick: () => removeBridge(group.bridge) }) : null);
 }
 
-export function renderForm() {
+function renderForm() {
   const groups = formGroups(state.case);
   formShape = shapeOf(state.case);
   formInputs.length = 0;
@@ -162,12 +168,12 @@ export function renderForm() {
     root.append(el("fieldset", {}, legend, group.note ? el("p", { class: "note", text: group.note }) : null, grid));
     for (const field of group.fields) {
       const id = "f-" + field.path.join("-");
-      const labelText = field.unit ? [field.label, " ", el("span", { class: "unit", text: `[${field.unit}]` })] : [field.label];
+      const unit = field.unit ? [" ", el("span", { class: "unit", text: `[${field.unit}]` })] : [];
       const input = fieldInput(field, id);
       const error = el("p", { class: "field-error", role: "alert", hidden: true });
       const speed = field.speed ? el("span", { class: "kmh note" }) : null;
       const wrap = el("div", { class: "field" + (field.wide ? " wide" : ""), title: field.title },
-        el("label", { for: id }, ...labelText), input, speed, error);
+        el("label", { for: id }, field.label, ...unit), input, speed, error);
       if (field.wide && group.cols > 1) wrap.classList.add("span-all");
       const entry = { field, input, wrap, error, speed };
       input.addEventListener("input", () => onFieldInput(entry));
@@ -362,11 +368,13 @@ export function showErrors(errors, title) {
       messages.set(entry, (messages.get(entry) ? messages.get(entry) + "; " : "") + where + error.msg);
       first = first || entry;
     }
-    list.append(el("li", {}, el("code", { text: error.path || "$" }), " ", error.msg, entry ? "" : " (edit it in the case JSON)"));
+    list.append(el("li", {}, el("code", { text: error.path || "$" }), " ", error.msg,
+      entry ? "" : " (edit it in the case JSON)"));
   }
   for (const [entry, text] of messages) setFieldError(entry, text);
   const box = $("errors");
-  box.replaceChildren(el("strong", { text: title || `The API refused the case: ${plural(errors.length, "problem")}` }), list);
+  const head = title || `The API refused the case: ${plural(errors.length, "problem")}`;
+  box.replaceChildren(el("strong", { text: head }), list);
   box.hidden = false;
   if (first) first.input.scrollIntoView({ block: "center", behavior: "smooth" });
   else $("json-view").open = true;

@@ -57,14 +57,17 @@ function checkRow(it) {
   const where = [it.monitor, it.train].filter((w) => w !== null && w !== undefined && w !== "").join(" / ");
   const status = String(it.status || (it.passed === true ? "pass" : it.passed === false ? "fail" : "reported"));
   return el("tr", { dataset: { check: String(it.id), status } },
-    el("td", { class: "text" }, CHECK_NAMES[it.id] || String(it.id), el("span", { class: "quantity", text: it.quantity || "" })),
+    el("td", { class: "text" }, CHECK_NAMES[it.id] || String(it.id),
+      el("span", { class: "quantity", text: it.quantity || "" })),
     el("td", { class: "text", text: it.clause || "" }),
     checkNumber(it.limit, it.unit),
     value,
     el("td", { class: "speed", text: fmt(it.speed) }),
     el("td", { class: "kmh", text: Number.isFinite(it.speed) ? fmt(kmh(it.speed)) : "–" }),
-    el("td", { class: "text where" }, where || "–", it.reason ? el("span", { class: "quantity", text: it.reason }) : null),
-    el("td", { class: "text" }, el("span", { class: `badge ${status}`, text: CHECK_BADGES[status] || status.replace(/_/g, " ") })));
+    el("td", { class: "text where" }, where || "–",
+      it.reason ? el("span", { class: "quantity", text: it.reason }) : null),
+    el("td", { class: "text" },
+      el("span", { class: `badge ${status}`, text: CHECK_BADGES[status] || status.replace(/_/g, " ") })));
 }
 
 export function renderChecks(doc) {
@@ -77,9 +80,9 @@ export function renderChecks(doc) {
   $("checks-summary").textContent = "";
   if (!items.length) return;
   $("checks-summary").textContent = summary(checks, items.filter((it) => it.status === "fail").length);
-  $("checks-table").append(el("tr", {}, el("th", { class: "text", text: "check" }), el("th", { class: "text", text: "clause" }),
-    el("th", { text: "limit" }), el("th", { text: "value" }), el("th", { text: "at v [m/s]" }), el("th", { text: "[km/h]" }),
-    el("th", { class: "text", text: "governing monitor / train" }), el("th", { class: "text", text: "result" })),
+  const th = (text, left = false) => el("th", { class: left ? "text" : undefined, text });
+  $("checks-table").append(el("tr", {}, th("check", true), th("clause", true), th("limit"), th("value"),
+    th("at v [m/s]"), th("[km/h]"), th("governing monitor / train", true), th("result", true)),
   ...items.map(checkRow));
   const acc = items.find((it) => it.id === "deck_acceleration");
   $("checks-filter").textContent = filterText((acc && acc.filter) || doc.acceleration_filter, doc);

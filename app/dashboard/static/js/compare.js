@@ -8,7 +8,7 @@ import { toggleCompare } from "./actions.js";
 import { config, quantity, statAxis, statText } from "./config.js";
 import { caseName, documentOf } from "./data.js";
 import { kmh, shortId } from "./format.js";
-import { COLORS, SPEED_HOVER, hasNumbers, line, scaled, speedPlot } from "./plots.js";
+import { COLORS, OVERLAY_LEGEND, SPEED_HOVER, hasNumbers, line, scaled, speedPlot } from "./plots.js";
 import { state } from "./state.js";
 
 const QUANTITIES = ["displacement", "acceleration", "moment"];
@@ -16,7 +16,8 @@ const STAT_ORDER = ["dmf", "dmf_min", "max", "min", "max_abs"];  // the menu's o
 
 function compareLabels(ids) {
   const names = ids.map((id) => caseName(state.jobs.get(id)));
-  return ids.map((id, i) => (names.filter((n) => n === names[i]).length > 1 ? `${names[i]} (job ${shortId(id)})` : names[i]));
+  const twice = (name) => names.filter((n) => n === name).length > 1;
+  return ids.map((id, i) => (twice(names[i]) ? `${names[i]} (job ${shortId(id)})` : names[i]));
 }
 
 /** [value "quantity:stat", menu text] of every statistic (of the server's) that some document has numbers of. */
@@ -24,7 +25,8 @@ function statOptions(docs) {
   const options = [];
   for (const q of QUANTITIES) {
     for (const stat of STAT_ORDER.filter((s) => s in config.stats)) {
-      const has = docs.some((doc) => doc && Object.values(doc.monitors || {}).some((m) => m[q] && hasNumbers(m[q][stat])));
+      const has = docs.some((doc) => doc && Object.values(doc.monitors || {})
+        .some((m) => m[q] && hasNumbers(m[q][stat])));
       if (has) options.push([`${q}:${stat}`, statText(q, stat)]);
     }
   }
@@ -42,7 +44,8 @@ let compared = null;  // what the plot shows: {title, axis, columns, ids, monito
 function renderChips(ids, labels) {
   $("compare-jobs").replaceChildren(...ids.map((id, i) => el("li", { class: "chip", dataset: { jobId: id } },
     el("span", { title: labels[i], text: labels[i] }),
-    el("button", { type: "button", "aria-label": "remove from the comparison", text: "×", onclick: () => toggleCompare(id, false) }))));
+    el("button", { type: "button", "aria-label": "remove from the comparison", text: "×",
+                   onclick: () => toggleCompare(id, false) }))));
 }
 
 export async function refreshCompare() {
@@ -79,7 +82,7 @@ export async function refreshCompare() {
                ids: ids.filter((id, i) => !missing.includes(labels[i])) };
   if (traces.length) {
     await speedPlot($("compare-plot"), traces, axis, { uirevision: "compare", hovermode: "closest",
-      legend: { orientation: "v", x: 0, y: 1, yref: "container", yanchor: "top", font: { size: 12 } } });
+                                                       legend: OVERLAY_LEGEND });
   }
 }
 
@@ -105,7 +108,7 @@ function exportCompareCsv() {
   const esc = (s) => `"${String(s).replace(/"/g, '""')}"`;
   const rows = [["case", "speed [m/s]", "speed [km/h]", compared.axis].map(esc).join(",")];
   for (const c of compared.columns) {
-    c.x.forEach((v, i) => rows.push([esc(c.label), v, Number(kmh(v).toPrecision(12)), c.y[i] === null ? "" : c.y[i]].join(",")));
+    c.x.forEach((v, i) => rows.push([esc(c.label), v, Number(kmh(v).toPrecision(12)), c.y[i] ?? ""].join(",")));
   }
   saveBlob(new Blob([rows.join("\n") + "\n"], { type: "text/csv" }), "compare.csv");
 }

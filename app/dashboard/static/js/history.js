@@ -93,7 +93,8 @@ function drawHistory(h) {
   for (const panel of config.history_panels) {
     const plot = el("div", { class: "plot" });
     const image = (format) => el("button", { type: "button", class: "small", text: format.toUpperCase(),
-      title: `download as ${format.toUpperCase()} (drawn by the server)`, onclick: () => downloadHistoryPlot(h, panel.name, format) });
+      title: `download as ${format.toUpperCase()} (drawn by the server)`,
+      onclick: () => downloadHistoryPlot(h, panel.name, format) });
     root.append(el("div", { class: "card", dataset: { history: panel.name } },
       el("div", { class: "card-head" }, el("h3", { text: `${panel.title} at v = ${speedText(h.speed, 5)}` }),
         el("span", { class: "card-tools" }, image("png"), image("svg"))),
@@ -107,12 +108,14 @@ function drawHistory(h) {
     draw(plot, traces, baseLayout("time t [s]", panel.y_label, { hovermode: "closest", showlegend: true }));
   }
   if (Object.values(h.monitors).some((m) => m.added)) {
-    root.append(el("p", { class: "note wide-note", text: "* a default monitor added for the time history (the case does not monitor that part)." }));
+    const text = "* a default monitor added for the time history (the case does not monitor that part).";
+    root.append(el("p", { class: "note wide-note", text }));
   }
 }
 
 async function downloadHistoryPlot(h, panel, format) {
-  const url = `/v1/jobs/${encodeURIComponent(h.job_id)}/history/${panel}.${format}?speed=${encodeURIComponent(h.speed)}`;
+  const query = new URLSearchParams({ speed: h.speed });
+  const url = `/v1/jobs/${encodeURIComponent(h.job_id)}/history/${panel}.${format}?${query}`;
   try {
     saveBlob(await api("GET", url, { as: "blob" }), `history-${panel}-${h.speed}.${format}`);
   } catch (err) {

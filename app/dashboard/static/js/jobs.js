@@ -79,5 +79,8 @@ async function cancelJob(id) {
 }
 
 export function startJobList() {
-  $("jobs-more").addEventListener("click", () => { state.jobsLimit = Math.min(state.jobsLimit + JOBS_PAGE, MAX_JOBS); kick(); });
+  $("jobs-more").addEventListener("click", () => {
+    state.jobsLimit = Math.min(state.jobsLimit + JOBS_PAGE, MAX_JOBS);
+    kick();
+  });
 }

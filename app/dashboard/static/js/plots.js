@@ -13,14 +13,16 @@ export const COLORS = ["#1f5fa8", "#c2410c", "#15803d", "#7e22ce", "#b91c1c", "#
 const FONT = { family: 'system-ui, -apple-system, "Segoe UI", Roboto, "DejaVu Sans", sans-serif', size: 12,
                color: "#1d2530" };
 const AXIS_LINE = "#8a94a3";
-export const PLOT_CONFIG = {
+const PLOT_CONFIG = {
   responsive: true, displaylogo: false, scrollZoom: false, showSendToCloud: false, showEditInChartStudio: false,
   showLink: false, plotlyServerURL: "",
   modeBarButtonsToRemove: ["toImage", "sendChartToCloud", "select2d", "lasso2d", "autoScale2d"],
 };
-export const SPEED_AXIS = "train speed v [m/s]";
-export const KMH_AXIS = "train speed v [km/h]";
+const SPEED_AXIS = "train speed v [m/s]";
+const KMH_AXIS = "train speed v [km/h]";
 export const SPEED_HOVER = "v = %{x:.4~g} m/s (%{customdata:.0f} km/h)";
+/** The legend of an overlay (one line per job or variant): a column at the top. */
+export const OVERLAY_LEGEND = { orientation: "v", x: 0, y: 1, yref: "container", yanchor: "top", font: { size: 12 } };
 
 export function hasPlotly() { return Boolean(window.Plotly); }
 

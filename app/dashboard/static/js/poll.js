@@ -7,7 +7,7 @@ import { ACTIVE, state } from "./state.js";
 
 const POLL_ACTIVE_MS = 1000;
 const POLL_IDLE_MS = 5000;
-export const POLL_HIDDEN_MS = 15000;
+const POLL_HIDDEN_MS = 15000;
 
 let steps = [];
 let timer = null, polling = false, again = false;

@@ -15,7 +15,7 @@ import { state } from "./state.js";
 function monitorLabel(name, mon) {
   if (!mon) return name;
   if (mon.on === "vehicle") {
-    const which = mon.vehicle === 0 ? "leading vehicle" : mon.vehicle === -1 ? "trailing vehicle" : `vehicle ${mon.vehicle}`;
+    const which = { 0: "leading vehicle", "-1": "trailing vehicle" }[mon.vehicle] || `vehicle ${mon.vehicle}`;
     const point = { cg: "car body at its CG", rear_bogie: "car body over the rear bogie",
                     front_bogie: "car body over the front bogie" }[mon.point] || mon.point;
     return `${name} — ${which}, ${point}`;
@@ -34,14 +34,16 @@ function governingTrains(block, stat) {
 }
 
 function hover(label, unit, trains = false) {
-  return `${SPEED_HOVER}<br>${label} = %{y:.5~g}${unit ? " " + unit : ""}${trains ? "%{text}" : ""}<extra>%{fullData.name}</extra>`;
+  const value = `${label} = %{y:.5~g}${unit ? " " + unit : ""}`;
+  return `${SPEED_HOVER}<br>${value}${trains ? "%{text}" : ""}<extra>%{fullData.name}</extra>`;
 }
 
 /** The hover of ``stat``: of an envelope over trains (``governing_train``), also the train at each speed. */
 function byTrain(block, stat, label, unit) {
   const trains = governingTrains(block, stat);
-  return trains ? { hovertemplate: hover(label, unit, true), text: trains.map((t) => (t ? `<br>governing train: ${plain(t)}` : "")) }
-    : { hovertemplate: hover(label, unit) };
+  if (!trains) return { hovertemplate: hover(label, unit) };
+  const text = trains.map((t) => (t ? `<br>governing train: ${plain(t)}` : ""));
+  return { hovertemplate: hover(label, unit, true), text };
 }
 
 /** The lines of one of the API's plots (``figure``: {name, monitor, quantity, kind}) from the document. */
@@ -53,8 +55,10 @@ function figureData(doc, figure) {
     return {
       title: `${q.label}, over all wheels`, yTitle: `${q.label} [${q.unit}]`,
       traces: [
-        line("min over the wheels", x, scaled(c.min_force, q.scale), COLORS[0], { hovertemplate: hover("min", q.unit) }),
-        line("max over the wheels", x, scaled(c.max_force, q.scale), COLORS[1], { hovertemplate: hover("max", q.unit) }),
+        line("min over the wheels", x, scaled(c.min_force, q.scale), COLORS[0],
+             { hovertemplate: hover("min", q.unit) }),
+        line("max over the wheels", x, scaled(c.max_force, q.scale), COLORS[1],
+             { hovertemplate: hover("max", q.unit) }),
       ],
     };
   }
@@ -62,7 +66,8 @@ function figureData(doc, figure) {
   if (figure.kind === "dmf") {
     const traces = [line("DMF = max / static max", x, block.dmf, COLORS[0], byTrain(block, "dmf", "DMF", ""))];
     if (hasNumbers(block.dmf_min)) {
-      traces.push(line("min / static min", x, block.dmf_min, COLORS[1], byTrain(block, "dmf_min", "DMF of the minimum", "")));
+      traces.push(line("min / static min", x, block.dmf_min, COLORS[1],
+                       byTrain(block, "dmf_min", "DMF of the minimum", "")));
     }
     const statics = [`static max ${fmt(block.static_max * q.scale)} ${q.unit}`];
     if (block.static_min) statics.push(`static min ${fmt(block.static_min * q.scale)} ${q.unit}`);
@@ -71,7 +76,8 @@ function figureData(doc, figure) {
   if ("max_abs" in block) {
     return {
       title: `peak ${q.label}`, yTitle: `max |a| [${q.unit}]`,
-      traces: [line("max |a|", x, scaled(block.max_abs, q.scale), COLORS[0], byTrain(block, "max_abs", "max |a|", q.unit))],
+      traces: [line("max |a|", x, scaled(block.max_abs, q.scale), COLORS[0],
+                    byTrain(block, "max_abs", "max |a|", q.unit))],
     };
   }
   return {
@@ -88,7 +94,9 @@ function figureData(doc, figure) {
 /** The vehicle length d = L1 + L2 + Ld of the case's train, or why there is none. */
 function vehicleLength(caseDoc) {
   const form = trainForm(caseDoc);
-  if (form === "library") return { why: `the train is the load model ${caseDoc.train.library}, whose lengths the case does not give` };
+  if (form === "library") {
+    return { why: `the train is the load model ${caseDoc.train.library}, whose lengths the case does not give` };
+  }
   const parts = [];
   if (form === "consist") {
     const vehicles = caseDoc.train.vehicles || [];
@@ -99,9 +107,12 @@ function vehicleLength(caseDoc) {
   } else if (caseDoc && caseDoc.vehicle && caseDoc.vehicle.geometry && caseDoc.train) {
     parts.push([caseDoc.vehicle.geometry.L1, caseDoc.vehicle.geometry.L2, caseDoc.train.Ld]);
   }
-  const lengths = parts.filter((p) => p.every(Number.isFinite)).map(([L1, L2, Ld]) => ({ L1, L2, Ld, d: L1 + L2 + Ld }));
+  const lengths = parts.filter((p) => p.every(Number.isFinite))
+    .map(([L1, L2, Ld]) => ({ L1, L2, Ld, d: L1 + L2 + Ld }));
   if (!lengths.length) return { why: "the case gives no vehicle length (one vehicle, or no geometry)" };
-  if (lengths.some((x) => Math.abs(x.d - lengths[0].d) > 1e-9)) return { why: "the vehicles of this consist differ in length" };
+  if (lengths.some((x) => Math.abs(x.d - lengths[0].d) > 1e-9)) {
+    return { why: "the vehicles of this consist differ in length" };
+  }
   return lengths[0];
 }
 
@@ -115,7 +126,8 @@ function resonanceSpeeds(doc, caseDoc) {
     const f1 = (mode.frequency_hz || [])[0];
     if (!Number.isFinite(f1) || seen.has(f1.toPrecision(6))) continue;
     seen.add(f1.toPrecision(6));
-    out.push({ bridge: mode.bridge, f1, speeds: Array.from({ length: 10 }, (_, i) => ({ n: i + 1, v: (length.d * f1) / (i + 1) })) });
+    const speeds = Array.from({ length: 10 }, (_, i) => ({ n: i + 1, v: (length.d * f1) / (i + 1) }));
+    out.push({ bridge: mode.bridge, f1, speeds });
   }
   return { ...length, bridges: out };
 }
@@ -133,7 +145,8 @@ function resonanceMarks(reso, range) {
   const shapes = [], annotations = [];
   for (const b of reso.bridges) {
     for (const { n, v } of b.speeds.filter(({ v }) => inside(range, v))) {
-      shapes.push({ type: "line", xref: "x", yref: "paper", x0: v, x1: v, y0: 0, y1: 1, line: { color: "#8a94a3", width: 1, dash: "dot" } });
+      shapes.push({ type: "line", xref: "x", yref: "paper", x0: v, x1: v, y0: 0, y1: 1,
+                    line: { color: "#8a94a3", width: 1, dash: "dot" } });
       annotations.push({ xref: "x", yref: "paper", x: v, y: 1, yanchor: "top", xanchor: "left", showarrow: false,
                          font: { size: 10, color: "#5b6676" }, bgcolor: "rgba(255,255,255,0.8)",
                          text: reso.bridges.length > 1 ? `n=${n} (b${b.bridge})` : `n=${n}` });
@@ -147,7 +160,7 @@ function resonanceMarks(reso, range) {
 const figures = new Map();  // plot name -> {card, plot, heading, note, monitor}
 let figuresJob = null;
 
-export function clearFigures() {
+function clearFigures() {
   for (const { plot } of figures.values()) purge(plot);
   figures.clear();
   $("plots").replaceChildren();
@@ -205,7 +218,9 @@ function drawFigures(job, doc, list) {
       shapes: marks.shapes, annotations: marks.annotations,
     });
   }
-  for (const title of $("plots").querySelectorAll(".group-title")) title.hidden = !!filter && title.dataset.monitor !== filter;
+  for (const title of $("plots").querySelectorAll(".group-title")) {
+    title.hidden = Boolean(filter) && title.dataset.monitor !== filter;
+  }
 }
 
 /** Redraw the selected job's plots (the monitor filter or the resonance marks changed). */
@@ -224,8 +239,8 @@ function renderModes(doc) {
     el("th", { text: "f₂ [Hz]" }), el("th", { text: "f₃ [Hz]" }), el("th", { text: "ω₁ [rad/s]" })));
   for (const m of (doc && doc.bridge_modes) || []) {
     const f = m.frequency_hz || [];
-    modes.append(el("tr", {}, el("td", { text: String(m.bridge) }), ...[0, 1, 2].map((i) => el("td", { text: fmt(f[i], 4) })),
-      el("td", { text: fmt((m.omega || [])[0], 5) })));
+    modes.append(el("tr", {}, el("td", { text: String(m.bridge) }),
+      ...[0, 1, 2].map((i) => el("td", { text: fmt(f[i], 4) })), el("td", { text: fmt((m.omega || [])[0], 5) })));
   }
 }
 
@@ -239,17 +254,20 @@ function renderResonance(job, doc) {
     return;
   }
   const range = speedRange(job, doc);
+  const tagged = reso.bridges.length > 1;
   $("resonance-note").textContent =
     `d = L1 + L2 + Ld = ${fmt(reso.L1)} + ${fmt(reso.L2)} + ${fmt(reso.Ld)} = ${fmt(reso.d)} m, ` +
-    reso.bridges.map((b) => `f₁ = ${fmt(b.f1)} Hz${reso.bridges.length > 1 ? ` (bridge ${b.bridge})` : ""}`).join(", ") +
+    reso.bridges.map((b) => `f₁ = ${fmt(b.f1)} Hz${tagged ? ` (bridge ${b.bridge})` : ""}`).join(", ") +
     (range ? `; in bold: within this job's ${speedRangeText(range)}` : "");
   const N = 8;
-  table.append(el("tr", {}, el("th", { text: "n" }), ...Array.from({ length: N }, (_, i) => el("th", { text: String(i + 1) }))));
+  table.append(el("tr", {}, el("th", { text: "n" }),
+    ...Array.from({ length: N }, (_, i) => el("th", { text: String(i + 1) }))));
   for (const b of reso.bridges) {
-    const tag = reso.bridges.length > 1 ? ` (b${b.bridge})` : "";
+    const tag = tagged ? ` (b${b.bridge})` : "";
     for (const [label, unit] of [["v [m/s]", (v) => v], ["v [km/h]", kmh]]) {
       table.append(el("tr", {}, el("th", { text: label + tag }),
-        ...b.speeds.slice(0, N).map(({ v }) => el("td", { class: inside(range, v) ? "in-range" : "", text: fmt(unit(v), 4) }))));
+        ...b.speeds.slice(0, N).map(({ v }) =>
+          el("td", { class: inside(range, v) ? "in-range" : "", text: fmt(unit(v), 4) }))));
     }
   }
 }
@@ -318,9 +336,11 @@ async function downloadResults(kind) {
   try {
     if (kind === "case") {
       const doc = await ensureCase(job.case_id);
-      saveBlob(new Blob([JSON.stringify(doc, null, 2)], { type: "application/json" }), `case-${shortId(job.case_id)}.json`);
+      const blob = new Blob([JSON.stringify(doc, null, 2)], { type: "application/json" });
+      saveBlob(blob, `case-${shortId(job.case_id)}.json`);
     } else if (kind === "csv") {
-      saveBlob(await api("GET", `/v1/jobs/${job.id}/results.csv${partialQuery(job)}`, { as: "blob" }), `results-${shortId(job.id)}.csv`);
+      const blob = await api("GET", `/v1/jobs/${job.id}/results.csv${partialQuery(job)}`, { as: "blob" });
+      saveBlob(blob, `results-${shortId(job.id)}.csv`);
     } else {
       const text = await api("GET", `/v1/jobs/${job.id}/results${partialQuery(job)}`, { as: "text" });
       saveBlob(new Blob([text], { type: "application/json" }), `results-${shortId(job.id)}.json`);

@@ -1,12 +1,16 @@
 /* What the page knows: the jobs and their documents, the case being edited, what is selected. */
 
+export const ACTIVE = new Set(["queued", "running"]);
+export const JOBS_PAGE = 20;
+export const MAX_JOBS = 100;  // the API's largest page
+
 export const state = {
   accessControl: false,     // the API asks for a bearer token (GET /health)
   examples: [],
   case: null,               // the case being edited
   jobs: new Map(),          // id -> job (GET /v1/jobs)
   order: [],                // job ids, newest first
-  jobsLimit: 20,
+  jobsLimit: JOBS_PAGE,
   jobsCount: 0,
   cases: new Map(),         // case id -> case document (GET /v1/cases/{id})
   casePending: new Map(),   // case id -> promise
@@ -17,7 +21,3 @@ export const state = {
   view: "results",
   history: null,            // last time history document
 };
-
-export const ACTIVE = new Set(["queued", "running"]);
-export const JOBS_PAGE = 20;
-export const MAX_JOBS = 100;  // the API's largest page

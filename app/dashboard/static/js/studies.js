@@ -6,7 +6,7 @@ import { api, apiErrors } from "./api.js";
 import { selectJob } from "./actions.js";
 import { quantity, statAxis, statText } from "./config.js";
 import { plural, shortId } from "./format.js";
-import { COLORS, SPEED_HOVER, line, purge, scaled, speedPlot } from "./plots.js";
+import { COLORS, OVERLAY_LEGEND, SPEED_HOVER, line, purge, scaled, speedPlot } from "./plots.js";
 import { activeDelay, kick } from "./poll.js";
 import { ACTIVE } from "./state.js";
 import { showView } from "./views.js";
@@ -64,7 +64,8 @@ async function submitStudy() {
     kick();
   } catch (err) {
     const errors = apiErrors(err);
-    showStudyErrors(errors.length ? `The API refused the study: ${plural(errors.length, "problem")}` : err.message, errors);
+    const head = errors.length ? `The API refused the study: ${plural(errors.length, "problem")}` : err.message;
+    showStudyErrors(head, errors);
   } finally {
     $("study-submit").disabled = !$("study-json").value.trim();
   }
@@ -100,7 +101,8 @@ function renderStudy() {
   $("s-status").textContent = s.status;
   $("s-status").className = `status ${s.status}`;
   $("s-progress").value = s.progress.total ? s.progress.done / s.progress.total : 0;
-  $("s-progress-text").textContent = `${s.progress.done} / ${s.progress.total} speeds over ${s.variants.length} variants`;
+  const { done, total } = s.progress;
+  $("s-progress-text").textContent = `${done} / ${total} speeds over ${s.variants.length} variants`;
   $("study-variants").replaceChildren(...s.variants.map(variantRow));
 }
 
@@ -128,8 +130,8 @@ function drawStudy() {
   if (!c) return;
   setOptions($("study-figure"), c.figures.map((f) => [f.name, `${f.monitor} · ${statText(f.quantity, f.stat)}`]));
   const figure = c.figures.find((f) => f.name === $("study-figure").value);
-  $("study-note").textContent = figure ? (c.status === "succeeded" ? "" : `Partial: ${c.status}, the lines grow as speeds arrive.`)
-    : "No overlay yet: the variants have no common monitor.";
+  const partial = c.status === "succeeded" ? "" : `Partial: ${c.status}, the lines grow as speeds arrive.`;
+  $("study-note").textContent = figure ? partial : "No overlay yet: the variants have no common monitor.";
   if (!figure) return;
   const scale = figure.stat.startsWith("dmf") ? 1 : quantity(figure.quantity).scale;
   const traces = c.variants.map((v, i) => {
@@ -138,8 +140,8 @@ function drawStudy() {
       hovertemplate: `${SPEED_HOVER}<br>%{y:.5~g}<extra>%{fullData.name}</extra>`,
     });
   });
-  speedPlot($("study-plot"), traces, statAxis(figure.quantity, figure.stat), { uirevision: `study-${study.id}`,
-    hovermode: "closest", legend: { orientation: "v", x: 0, y: 1, yref: "container", yanchor: "top", font: { size: 12 } } });
+  speedPlot($("study-plot"), traces, statAxis(figure.quantity, figure.stat),
+            { uirevision: `study-${study.id}`, hovermode: "closest", legend: OVERLAY_LEGEND });
 }
 
 /** The overlay as PNG or SVG, drawn by the server in the units shown (GET /v1/studies/{id}/plots/{name}.png|svg). */
