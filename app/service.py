@@ -23,8 +23,8 @@ from typing import Any, Callable
 from pydantic import ValidationError
 
 import solver
-from solver.case import SpeedRange
-from solver.envelope import envelope_document, train_cases
+from solver.case import SpeedRange, train_cases
+from solver.post.envelope import envelope_document
 from solver.sweep import time_grid
 from app.core.config import Settings
 from app.core.db import SUCCEEDED, JobRow
@@ -71,7 +71,7 @@ def parse_servable_case(data: Any, several_trains: bool = True) -> solver.Case:
     """:func:`solver.parse_case`; with ``several_trains=False`` (studies) a list of trains (an envelope
     over trains, which jobs run) is refused at ``$.trains``."""
     case = solver.parse_case(data)
-    if case.trains is not None and not several_trains:
+    if case.several_trains and not several_trains:
         raise solver.CaseError([{"loc": ["trains"], "path": "$.trains",
                                  "msg": "a study runs one train per variant: submit an envelope over several "
                                         "trains (trains, or the HSLM-A family) as a job"}])
@@ -133,7 +133,7 @@ def plan_job(case: solver.Case, speeds: list[float], settings: Settings) -> tupl
     A case with several trains stores ``{"per_train": [{"name", "summary"}, ...]}`` (each train's
     :func:`solver.case_summary`, in the order of :func:`train_cases`) and its size is the sum over the
     trains; ``problem`` says why the job is too large, or is None."""
-    if case.trains is None:
+    if not case.several_trains:
         summary, model = summary_of(case)
         size = job_size(model, summary, speeds)
         return summary, size, 1, size_problem(size, summary, speeds, settings)
@@ -182,7 +182,7 @@ def case_of(case_id: str, document: dict) -> solver.Case:
 def results_document(job: JobRow, case_document: Callable[[], dict],
                      per_speed: Callable[[], list[tuple[int, dict]]], done: int) -> dict:
     """The results document of a job from its stored (speed index, result) rows; of a job over several
-    trains, the envelope (:func:`solver.envelope.envelope_document`); a succeeded job's is built once
+    trains, the envelope (:func:`solver.post.envelope.envelope_document`); a succeeded job's is built once
     and kept (it is final)."""
     def build() -> dict:
         case = case_of(job.case_id, case_document())

@@ -1,4 +1,4 @@
-"""Solver benchmark: the Example 1 sweep, production vs literal path, and cost growth.
+"""Solver benchmark: the Example 1 sweep, production vs direct path, and cost growth.
 
 Run:  python bench/bench_sweep.py [--quick]
 
@@ -6,7 +6,7 @@ Prints (and writes to bench/results/bench_sweep.json):
 * the CPU model, DOF and wheel counts;
 * wall time of the whole Example 1 sweep (96 speeds × 2000 steps) as a whole
   process, ``ttbi sweep CASE --workers 2`` (and ``--workers 1``), with its peak memory;
-* time per step of the production and the literal path on the same speeds in
+* time per step of the production and the direct path on the same speeds in
   the same run, and their ratio;
 * time per step against DOF count (longer bridges, finer meshes) and against
   the number of wheels.
@@ -30,10 +30,10 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from solver import build_model, parse_case  # noqa: E402
-from solver.integrators import StepRule  # noqa: E402
-from solver.kinematics import Motion  # noqa: E402
-from solver.literal import march_literal  # noqa: E402
-from solver.production import march_production  # noqa: E402
+from solver.solve.integrators import StepRule  # noqa: E402
+from solver.model.kinematics import Motion  # noqa: E402
+from solver.solve.direct import march_direct  # noqa: E402
+from solver.solve.woodbury import march_woodbury  # noqa: E402
 from solver.sweep import time_grid  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,7 +68,7 @@ def per_step(case_dict: dict, path: str, speeds: list[float]) -> float:
     """Best-of time per step [s] of one solution path (time integration only)."""
     case = parse_case(case_dict)
     model = build_model(case)
-    march = {"production": march_production, "literal": march_literal}[path]
+    march = {"woodbury": march_woodbury, "direct": march_direct}[path]
     best = float("inf")
     for speed in speeds:
         grid = time_grid(model, speed)
@@ -104,10 +104,10 @@ def main() -> None:
     print(f"CPU: {report['cpu']} ({report['cores']} cores); Example 1: {model.n_dof} DOF, "
           f"{model.vehicles.n_wheels} wheels")
 
-    per_step(base, "production", [100.0])  # load the compiled kernel once
-    prod = per_step(base, "production", [60.0, 100.0, 140.0])
-    lit = per_step(base, "literal", [60.0, 100.0, 140.0])
-    report["per_step_s"] = {"production": prod, "literal": lit, "ratio": lit / prod}
+    per_step(base, "woodbury", [100.0])  # load the compiled kernel once
+    prod = per_step(base, "woodbury", [60.0, 100.0, 140.0])
+    lit = per_step(base, "direct", [60.0, 100.0, 140.0])
+    report["per_step_s"] = {"woodbury": prod, "direct": lit, "ratio": lit / prod}
     print(f"time per step: production {prod * 1e6:.1f} µs, literal {lit * 1e3:.2f} ms, ratio {lit / prod:.0f}×")
 
     report["whole_sweep"] = [whole_sweep(w) for w in (2, 1)]
@@ -121,13 +121,13 @@ def main() -> None:
         for spans, l in ((1, 1.5), (3, 1.5), (9, 1.5), (27, 1.5), (3, 0.75), (3, 0.375)):
             d = scaled(base, spans=spans, element_length=l)
             n_dof = build_model(parse_case(d)).n_dof
-            t = per_step(d, "production", [100.0])
+            t = per_step(d, "woodbury", [100.0])
             report["growth_dof"].append({"spans": spans, "element_length": l, "n_dof": n_dof, "per_step_s": t})
             print(f"  {spans:3d} × 30 m, l = {l:5.3f} m: {n_dof:5d} DOF  {t * 1e6:8.1f} µs/step")
         report["growth_wheels"] = []
         for n in (1, 2, 5, 10, 20):
             d = scaled(base, spans=9, n_vehicles=n)
-            t = per_step(d, "production", [100.0])
+            t = per_step(d, "woodbury", [100.0])
             report["growth_wheels"].append({"n_vehicles": n, "wheels": 4 * n, "per_step_s": t})
             print(f"  {n:3d} vehicles ({4 * n:3d} wheels) on 9 × 30 m: {t * 1e6:8.1f} µs/step")
 

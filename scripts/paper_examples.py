@@ -2,7 +2,7 @@
 
 Runs the shipped cases in ``examples/cases/`` (verification: 101 speeds; each
 example: 96 speeds, 10–200 m/s), draws the paper's comparisons with
-:mod:`solver.plots` into ``docs/figures/`` (PNG, dpi 100) and prints the
+:mod:`solver.post.plots` into ``docs/figures/`` (PNG, dpi 100) and prints the
 numbers that ``docs/paper-examples.md`` quotes (peak values and their speeds,
 ratios between the cases, the DMF peaks of the verification case against
 v_res = 95.82/n m/s).
@@ -185,7 +185,7 @@ def _away_worker(args):
     key, speed, margin = args
     model = _away_model(key)
     history = solve_history(model, speed)
-    offset, n = model.vehicles.offset, model.case.train.n_vehicles
+    offset, n = model.vehicles.offset, model.case.single_train.n_vehicles
     x_lead = speed * history.time + 0.5 * model.case.analysis.acceleration * history.time ** 2
     out = {}
     for point in model.monitors:
@@ -279,7 +279,7 @@ if __name__ == "__main__":
 
     from matplotlib.figure import Figure
 
-    from solver import plots
+    from solver.post import plots
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--workers", type=int, default=2)

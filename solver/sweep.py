@@ -8,8 +8,8 @@ The small interface the CLI, the API and the worker use:
 * :func:`run_sweep` — all of it over the speed range, optionally in a process pool;
 * :func:`solve_history` — the time series at one speed (plots, checks).
 
-:func:`solver.results.results_document` puts per-speed results and the summary
-together into the results document of DESIGN.md section 5.
+:func:`solver.post.results.results_document` puts per-speed results and the summary
+together into the results document.
 """
 
 from __future__ import annotations
@@ -24,22 +24,24 @@ from typing import Callable, Literal
 import numpy as np
 import scipy.linalg
 
-from solver.case import Case
-from solver.checks import filter_cutoff_hz, lowpass
-from solver.integrators import StepRule
-from solver.irregularity import describe as describe_irregularity, shortest_wavelength
-from solver.kinematics import Motion, wheel_shapes_over_time
-from solver.literal import march_literal
-from solver.measure import Measurements, measure
-from solver.modal_fast import modal_history, solve_speed_modal, static_reference_modal, uses_modal
+from solver.case import Case, train_cases, uses_modal
 from solver.model import Model, build_model, passage_time
-from solver.production import banded_upper, march_production
-from solver.results import results_document
-from solver.states import Irregularity
-from solver.trains import train_summary
+from solver.model.irregularity import Irregularity, shortest_wavelength
+from solver.model.irregularity import describe as describe_irregularity
+from solver.model.kinematics import Motion, wheel_shapes_over_time
+from solver.model.modes import filter_cutoff_hz
+from solver.model.trains import train_summary
+from solver.post.envelope import envelope_document, speed_index
+from solver.post.measure import Measurements, measure
+from solver.post.results import results_document
+from solver.post.signal import lowpass
+from solver.solve.direct import march_direct
+from solver.solve.integrators import StepRule
+from solver.solve.modal import modal_series, static_reference_modal
+from solver.solve.woodbury import banded_upper, march_woodbury
 
-Path = Literal["production", "literal"]
-_MARCH = {"production": march_production, "literal": march_literal}
+Path = Literal["woodbury", "direct"]
+_MARCH = {"woodbury": march_woodbury, "direct": march_direct}
 
 @dataclass(frozen=True)
 class TimeGrid:
@@ -61,59 +63,79 @@ def time_grid(model: Model, speed: float) -> TimeGrid:
     return TimeGrid(dt, n, n + tail)
 
 
-def solve_history(model: Model, speed: float, path: Path = "production",
+def solve_history(model: Model, speed: float, path: Path = "woodbury",
                   irregularity: Irregularity | None = None) -> Measurements:
     """Monitor series and contact forces over the passage at initial speed ``speed`` [m/s], on the case's
     irregularity (``model.irregularity``) unless ``irregularity`` is given."""
     if irregularity is None:
         irregularity = model.irregularity
     grid = time_grid(model, speed)
-    if path == "production" and uses_modal(model.case):
-        return modal_history(model, speed, grid)
+    if path == "woodbury" and uses_modal(model.case):
+        return _modal_history(model, speed, grid)
     motion = Motion(speed, model.case.analysis.acceleration)
     rule = StepRule.from_case(model.case.analysis.integrator, grid.dt)
     states = _MARCH[path](model, motion, rule, grid.n_total, irregularity)
     return measure(model, states.U, states.V, states.A, states.time, motion, irregularity)
 
 
-def solve_speed(model: Model, speed: float, path: Path = "production",
+def solve_speed(model: Model, speed: float, path: Path = "woodbury",
                 irregularity: Irregularity | None = None) -> dict:
     """Peak responses at one speed: ``{"speed", "dt", "time_steps", "monitors", "contact", "warnings"}``, on
     the case's irregularity unless ``irregularity`` is given."""
     grid = time_grid(model, speed)
-    if path == "production" and uses_modal(model.case):
-        out = solve_speed_modal(model, speed, grid)
-        out["warnings"] = _speed_warnings(model, speed, grid.dt, out["contact"]["min"], out["contact_track"]["min"])
+    if path == "woodbury" and uses_modal(model.case):
+        series = modal_series(model, speed, grid.dt, grid.n_total + 1)
+        load = model.vehicles.load  # bare forces: every axle carries its load over the whole running surface
+        contact = {"max": float(load.max()), "min": float(load.min())}
+        out = {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, series,
+               grid.dt), "contact": contact, "contact_track": dict(contact), "solution": "modal"}
+        out["warnings"] = _speed_warnings(model, speed, grid.dt, contact["min"], contact["min"])
         return out
     m = solve_history(model, speed, path, irregularity)
-    monitors = {}
-    points = {p.name: p for p in model.monitors}
-    for name, series in m.monitors.items():
-        out = {"displacement": _extremes(series["displacement"]),
-               "acceleration": {"max_abs": float(np.max(np.abs(series["acceleration"])))}}
-        if points[name].on == "bridge":  # deck: also the peak low-pass filtered at max(30 Hz, 1.5 f1, f3)
-            cutoff = filter_cutoff_hz(model.modes[points[name].bridge].omega / (2 * np.pi))
-            out["acceleration"]["filtered_max_abs"] = float(np.max(np.abs(lowpass(series["acceleration"], grid.dt,
-                                                                                  cutoff))))
-            out["acceleration"]["filter_cutoff_hz"] = cutoff
-        if "moment" in series:
-            out["moment"] = _extremes(series["moment"])
-        monitors[name] = out
     start, end = model.case.bridge_start, model.case.bridge_start + model.case.bridges_length
     on_track = np.isfinite(m.contact)
     over_bridges = on_track & (m.wheel_x >= start - 1e-9) & (m.wheel_x <= end + 1e-9)
-    contact, contact_track = _extremes_or_none(m.contact[over_bridges]), _extremes_or_none(m.contact[on_track])
+    contact, contact_track = extremes_or_none(m.contact[over_bridges]), extremes_or_none(m.contact[on_track])
     warnings = _speed_warnings(model, speed, grid.dt, contact["min"], contact_track["min"])
-    return {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitors,
-            "contact": contact, "contact_track": contact_track, "warnings": warnings}
+    return {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, m.monitors,
+            grid.dt), "contact": contact, "contact_track": contact_track, "warnings": warnings}
 
 
-def _extremes(x: np.ndarray) -> dict:
+def monitor_peaks(model: Model, series: dict[str, dict[str, np.ndarray]], dt: float) -> dict:
+    """Per monitor the extremes of its series (``displacement``, ``moment``: max and min; ``acceleration``:
+    max |a|, and on a deck also max |a| low-pass filtered at max(30 Hz, 1.5 f1, f3) of its bridge)."""
+    points = {p.name: p for p in model.monitors}
+    monitors = {}
+    for name, s in series.items():
+        out = {"displacement": extremes(s["displacement"]),
+               "acceleration": {"max_abs": float(np.max(np.abs(s["acceleration"])))}}
+        if points[name].on == "bridge":
+            cutoff = filter_cutoff_hz(model.modes[points[name].bridge].omega / (2 * np.pi))
+            out["acceleration"]["filtered_max_abs"] = float(np.max(np.abs(lowpass(s["acceleration"], dt, cutoff))))
+            out["acceleration"]["filter_cutoff_hz"] = cutoff
+        if "moment" in s:
+            out["moment"] = extremes(s["moment"])
+        monitors[name] = out
+    return monitors
+
+
+def _modal_history(model: Model, speed: float, grid: TimeGrid) -> Measurements:
+    """:func:`solve_history` by the modal path (:mod:`solver.solve.modal`)."""
+    time = np.arange(grid.n_total + 1) * grid.dt
+    wheel_x = speed * time[:, None] + model.vehicles.offset[None, :]
+    on = (wheel_x >= -1e-9) & (wheel_x <= model.case.model_length + 1e-9)
+    contact = np.where(on, model.vehicles.load[None, :], np.nan)
+    return Measurements(time, modal_series(model, speed, grid.dt, grid.n_total + 1), contact, wheel_x)
+
+
+def extremes(x: np.ndarray) -> dict:
+    """``{"max", "min"}`` of a series."""
     return {"max": float(np.max(x)), "min": float(np.min(x))}
 
 
-def _extremes_or_none(x: np.ndarray) -> dict:
-    return _extremes(x) if x.size else {"max": None, "min": None}
+def extremes_or_none(x: np.ndarray) -> dict:
+    """:func:`extremes`, or nulls for an empty series."""
+    return extremes(x) if x.size else {"max": None, "min": None}
 
 
 def _speed_warnings(model: Model, speed: float, dt: float, contact_min: float | None,
@@ -205,17 +227,15 @@ def _solve_in_worker(args: tuple[float, str]) -> dict:
     return solve_speed(_worker_model, speed, path)
 
 
-def run_sweep(case: Case, speeds: list[float] | None = None, workers: int = 1, path: Path = "production",
+def run_sweep(case: Case, speeds: list[float] | None = None, workers: int = 1, path: Path = "woodbury",
               on_progress: Callable[[int, int], None] = lambda done, total: None) -> dict:
     """Run every speed of the case (or ``speeds``) and return the results document.
 
     ``workers`` > 1 spreads the speeds over a process pool; ``on_progress(done, total)`` is called
     after each speed.
     """
-    if case.trains is not None:  # several trains: each train's sweep and the envelope (solver.envelope)
-        from solver.envelope import run_envelope
-
-        return run_envelope(case, speeds, workers, path, on_progress)
+    if case.several_trains:  # each train's sweep and the envelope (solver.post.envelope)
+        return _run_envelope(case, speeds, workers, path, on_progress)
     speeds = list(speeds if speeds is not None else case.analysis.speeds.values())
     model = build_model(case)
     summary = case_summary(model)
@@ -237,6 +257,19 @@ def run_sweep(case: Case, speeds: list[float] | None = None, workers: int = 1, p
             for result in pool.map(_solve_in_worker, [(s, path) for s in speeds[1:]]):
                 done(result)
     return results_document(case, summary, results)
+
+
+def _run_envelope(case: Case, speeds: list[float] | None, workers: int, path: Path,
+                  on_progress: Callable[[int, int], None]) -> dict:
+    """Every train's sweep and the envelope document; progress counts speed indices over all trains."""
+    subs = train_cases(case)
+    n = len(speeds) if speeds is not None else case.analysis.speeds.count
+    documents = []
+    for t, (name, sub) in enumerate(subs):
+        doc = run_sweep(sub, speeds, workers, path,
+                        lambda done, total, t=t: on_progress(speed_index(t, done, n), len(subs) * n))
+        documents.append((name, doc))
+    return envelope_document(case, documents)
 
 
 def _pool_context():

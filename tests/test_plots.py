@@ -1,4 +1,4 @@
-"""solver.plots on a small hand-made results document: labels with units, line data, files, no pyplot."""
+"""solver.post.plots on a small hand-made results document: labels with units, line data, files, no pyplot."""
 
 import json
 import subprocess
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from solver import plots
+from solver.post import plots
 
 SCHEMA_FILE = Path(__file__).with_name("results.schema.json")
 NAME = "Test <case> & 'quotes' -- costs $5"
@@ -159,7 +159,7 @@ def test_figure_names_and_written_files(tmp_path):
 
 
 def test_no_pyplot_is_imported():
-    code = ("import sys, solver.plots as p; from tests.test_plots import document; "
+    code = ("import sys, solver.post.plots as p; from tests.test_plots import document; "
             "p.render_figure(document(), 'bridge_mid-displacement-dmf', 'png'); "
             "sys.exit('matplotlib.pyplot' in sys.modules)")
     root = Path(__file__).resolve().parents[1]

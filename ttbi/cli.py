@@ -95,14 +95,14 @@ def parse_speeds(text: str) -> tuple[float, float, float]:
 
 def case_line(case) -> str:
     """One line describing a valid case."""
-    from solver.envelope import describe_trains
-    from solver.trains import describe_train
+    from solver.post.envelope import describe_trains
+    from solver.model.trains import describe_train
 
     s = case.analysis.speeds
     spans = " + ".join("/".join(f"{x:g}" for x in b.spans) for b in case.bridges)
     track = (f"track {case.track.left_approach:g} + {case.bridges_length:g} + {case.track.right_approach:g} m"
              if case.track else "no track")
-    trains = describe_trains(case) if case.trains is not None else describe_train(case)
+    trains = describe_trains(case) if case.several_trains else describe_train(case)
     return (f"{case.name!r}: {trains}, bridges {spans} m, {track}, "
             f"l = {case.mesh.element_length:g} m, {s.count} speeds {s.start:g}–{s.stop:g} m/s")
 
@@ -182,7 +182,7 @@ def run_sweep(args: argparse.Namespace) -> int:
 def summary_lines(document: dict) -> list[str]:
     """One line per code check (``check <id>: ...``) and, for several trains, per bridge monitor the envelope's
     peak deflection and the train that governs it."""
-    from solver.checks import summary_lines as check_lines
+    from solver.post.checks import summary_lines as check_lines
 
     lines = []
     if "envelope" in document:
@@ -219,7 +219,7 @@ def _write(path: Path, text: str) -> bool:
 
 
 def _figures(document: dict, out: Path) -> list[Path] | None:
-    from solver.plots import write_figures
+    from solver.post.plots import write_figures
 
     try:
         return write_figures(document, out)
@@ -243,7 +243,7 @@ def read_results(path: str) -> dict:
     InputError
         If the file cannot be read, is not JSON or is not a results document.
     """
-    from solver.results import SCHEMA
+    from solver.post.results import SCHEMA
 
     data = _read_bytes(path)
     try:

@@ -20,7 +20,7 @@ import solver
 from app.core import store
 from app.core.config import Settings
 from app.core.db import CaseRow, session_scope
-from solver.envelope import train_cases
+from solver.case import train_cases
 
 log = logging.getLogger(__name__)
 
@@ -34,13 +34,13 @@ def forget_models() -> None:
 
 def model_for(settings: Settings, case_id: str, train: int = 0) -> solver.Model:
     """The speed-independent model of a stored case, built once per process; of a case with several
-    trains, the model of its ``train``-th one (:func:`solver.envelope.train_cases`)."""
+    trains, the model of its ``train``-th one (:func:`solver.case.train_cases`)."""
     key = (case_id, train)
     if key not in _models:
         with session_scope(settings) as session:
             document = session.get(CaseRow, case_id).document
         case = solver.parse_case(document)
-        if case.trains is not None:
+        if case.several_trains:
             case = train_cases(case)[train][1]
         _models[key] = (case, solver.build_model(case))
         while len(_models) > MODEL_CACHE_SIZE:

@@ -247,7 +247,7 @@ def render_overlay(documents: list[dict], labels: list[str], name: str, fmt: str
     KeyError
         If the name is malformed or a document lacks that monitor, quantity or statistic.
     """
-    from solver import plots
+    from solver.post import plots
 
     parsed = parse_figure_name(name)
     if parsed is None:

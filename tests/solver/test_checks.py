@@ -1,4 +1,4 @@
-"""Code checks (solver.checks): the deck-acceleration filter, limits, governing speed, pass/fail."""
+"""Code checks (solver.post.checks): the deck-acceleration filter, limits, governing speed, pass/fail."""
 
 import copy
 import json
@@ -10,7 +10,9 @@ import pytest
 from conftest import case_dict
 
 from solver import CaseError, parse_case, run_sweep
-from solver.checks import COMFORT_LIMIT, DECK_ACCELERATION_LIMIT, evaluate_checks, filter_cutoff_hz, lowpass, summary_lines
+from solver.model.modes import filter_cutoff_hz
+from solver.post.checks import COMFORT_LIMIT, DECK_ACCELERATION_LIMIT, evaluate_checks, summary_lines
+from solver.post.signal import lowpass
 
 SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
 

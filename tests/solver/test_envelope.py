@@ -1,4 +1,4 @@
-"""Several trains over one structure: per-train documents and their envelope (solver.envelope)."""
+"""Several trains over one structure: per-train documents and their envelope (solver.post.envelope)."""
 
 import json
 from pathlib import Path
@@ -8,7 +8,7 @@ import pytest
 from test_modal_fast import span_case
 
 from solver import CaseError, parse_case, results_csv, run_sweep
-from solver.trains import HSLM_A
+from solver.case import HSLM_A
 
 SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
 TRAINS = ["HSLM-A1", "HSLM-A4", "HSLM-A9"]
@@ -125,7 +125,7 @@ def test_uniform_and_library_trains_together():
 
 
 def test_warnings_are_said_once_with_the_trains_they_concern():
-    from solver.envelope import _grouped_warnings
+    from solver.post.envelope import _grouped_warnings
 
     docs = [("A", {"warnings": ["w1", "w2"]}), ("B", {"warnings": ["w1"]}), ("C", {"warnings": ["w1", "w2"]})]
     assert _grouped_warnings(docs) == ["all trains: w1", "A, C: w2"]

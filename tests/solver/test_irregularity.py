@@ -15,9 +15,9 @@ from test_case_validation import assert_error
 from test_paths_agree import assert_paths_agree
 
 from solver import build_model, parse_case, run_sweep, solve_history, solve_speed
-from solver.case import PsdIrregularity
-from solver.irregularity import build_irregularity, period_grid, spectrum, synthesise, waves
-from solver.states import smooth
+from solver.case.schema import PsdIrregularity
+from solver.model.irregularity import build_irregularity, period_grid, spectrum, synthesise, waves
+from solver.model.irregularity import smooth
 
 PSD = {"kind": "psd", "spectrum": "german_high", "seed": 11, "wavelength_min": 2.0, "wavelength_max": 80.0}
 
@@ -61,7 +61,7 @@ def test_sinusoidal_profile_excites_the_contact_force_at_v_over_lambda(kind):
         assert np.abs(dynamic).max() > 1e4  # m_w (2π v/λ)² A ≈ 44 kN: not lost in round-off
 
 
-@pytest.mark.parametrize("path", ["production", "literal"])
+@pytest.mark.parametrize("path", ["woodbury", "direct"])
 def test_zero_profile_is_exactly_the_smooth_rail(path):
     zero = sampled(lambda x: 0.0 * x, 0.0, 138.0, 0.5)
     d = with_irregularity(zero, name="lou2007-ex1-half")

@@ -1,4 +1,4 @@
-"""The modal fast path (solver.modal_fast) against the finite-element path, and where it is used."""
+"""The modal fast path (solver.solve.modal) against the finite-element path, and where it is used."""
 
 import math
 
@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from solver import CaseError, build_model, case_summary, parse_case, run_sweep, solve_speed
-from solver.modal_fast import modal_problem, static_reference_modal, uses_modal
+from solver.case import modal_path_problem, uses_modal
+from solver.solve.modal import static_reference_modal
 from solver.sweep import static_reference
 
 L, MASS, F1 = 20.0, 15_000.0, 5.0
@@ -66,14 +67,14 @@ def test_static_reference_from_influence_lines_equals_the_finite_elements():
 
 
 def test_solution_selection():
-    assert modal_problem(parse_case(span_case("finite_element"))) is None
+    assert modal_path_problem(parse_case(span_case("finite_element"))) is None
     assert uses_modal(parse_case(span_case("auto"))) and not uses_modal(parse_case(span_case("finite_element")))
     doc = run_sweep(parse_case(span_case("auto")))
     assert doc["solver"]["solution"] == "modal"
     fe_doc = run_sweep(parse_case(span_case("finite_element", dt=5e-3)))
     assert "solution" not in fe_doc["solver"]  # a finite-element document as before
     continuous = span_case("auto", bridges=[dict(span_case()["bridges"][0], spans=[10.0, 10.0])])
-    assert not uses_modal(parse_case(continuous)) and "continuous" in modal_problem(parse_case(continuous))
+    assert not uses_modal(parse_case(continuous)) and "continuous" in modal_path_problem(parse_case(continuous))
     with pytest.raises(CaseError) as err:
         parse_case(dict(continuous, analysis=dict(continuous["analysis"], solution="modal")))
     assert err.value.errors[0]["path"] == "$.analysis.solution" and "does not apply" in err.value.errors[0]["msg"]
@@ -98,7 +99,8 @@ def test_modal_summary_and_document_have_the_usual_shape():
 
 def test_modal_history_gives_the_per_speed_peaks():
     from solver import solve_history
-    from solver.checks import filter_cutoff_hz, lowpass
+    from solver.model.modes import filter_cutoff_hz
+    from solver.post.signal import lowpass
 
     model = build_model(parse_case(span_case("modal", speed=80.0)))
     history, result = solve_history(model, 80.0), solve_speed(model, 80.0)

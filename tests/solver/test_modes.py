@@ -8,7 +8,7 @@ import scipy.linalg
 from conftest import case_dict
 
 from solver import build_model, case_summary, parse_case
-from solver.elements import beam_stiffness, consistent_mass
+from solver.model.elements import beam_stiffness, consistent_mass
 
 RTOL = 1e-3  # ±0.1 %
 

@@ -1,9 +1,9 @@
-"""The production path equals the literal path (issue 2): every peak of the two agrees to 1e-8 of the
+"""The Woodbury path equals the direct path (issue 2): every peak of the two agrees to 1e-8 of the
 largest magnitude of that quantity over the speeds tested — on every shared case and on variants that
 cover the vehicle models, track or none, single/multi-span/series bridges, both integrators,
 acceleration, free rail ends, rail damping, a free-vibration tail and a rail irregularity.
 
-The literal path costs ~1–3 ms a step, so the cases run with 400 time steps."""
+The direct path costs ~1–3 ms a step, so the cases run with 400 time steps."""
 
 import copy
 
@@ -11,7 +11,7 @@ import pytest
 from conftest import CASES, case_dict
 
 from solver import build_model, parse_case, solve_speed
-from solver.states import sinusoid, smooth
+from solver.model.irregularity import sinusoid, smooth
 
 SPEEDS = (50.0, 100.0)
 TIME_STEPS = 400
@@ -75,8 +75,8 @@ def peaks(result: dict) -> dict:
 
 def assert_paths_agree(case: dict, irregularity=smooth) -> None:
     model = build_model(parse_case(case))
-    runs = {path: [solve_speed(model, v, path, irregularity) for v in SPEEDS] for path in ("production", "literal")}
-    fast, plain = ([peaks(r) for r in runs[p]] for p in ("production", "literal"))
+    runs = {path: [solve_speed(model, v, path, irregularity) for v in SPEEDS] for path in ("woodbury", "direct")}
+    fast, plain = ([peaks(r) for r in runs[p]] for p in ("woodbury", "direct"))
     assert fast[0].keys() == plain[0].keys()
     for quantity in fast[0]:
         values = [v for per_speed in plain for v in per_speed[quantity].values() if v is not None]
@@ -89,7 +89,7 @@ def assert_paths_agree(case: dict, irregularity=smooth) -> None:
                     continue
                 assert abs(a[quantity][key] - b[quantity][key]) <= AGREE * scale, (quantity, key, a[quantity][key],
                                                                                   b[quantity][key], scale)
-    for a, b in zip(runs["production"], runs["literal"]):
+    for a, b in zip(runs["woodbury"], runs["direct"]):
         assert (a["dt"], a["time_steps"], a["warnings"]) == (b["dt"], b["time_steps"], b["warnings"])
 
 
@@ -104,7 +104,7 @@ def test_paths_agree_on_variant(variant):
     assert_paths_agree(case, irregularity)
 
 
-@pytest.mark.parametrize("path", ["production", "literal"])
+@pytest.mark.parametrize("path", ["woodbury", "direct"])
 def test_zero_irregularity_is_exactly_smooth(path):
     model = build_model(parse_case(short("lou2007-ex1-half")))
     smooth_result = solve_speed(model, 80.0, path)

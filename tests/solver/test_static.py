@@ -8,10 +8,10 @@ import pytest
 from conftest import case_dict
 
 from solver import build_model, case_summary, parse_case, results_document, solve_speed, static_reference
-from solver.elements import hermite
-from solver.kinematics import Motion
-from solver.measure import measure
-from solver.vehicles import G
+from solver.model.elements import hermite
+from solver.model.kinematics import Motion
+from solver.post.measure import measure
+from solver.model.vehicles import G
 
 RTOL = 1e-3  # ±0.1 %
 

@@ -1,6 +1,6 @@
 """Train library and consists (issue 5): HSLM-A1 … A10 against EN 1991-2's table and the axle list of
 ``examples/data/hslm-a.json``, the paper's Table 1 train, user-defined consists of different vehicles,
-their validation, and the generalised vehicle blocks (production equals literal on a mixed consist; a
+their validation, and the generalised vehicle blocks (Woodbury equals direct on a mixed consist; a
 consist of identical vehicles gives the old numbers)."""
 
 import copy
@@ -15,9 +15,9 @@ from test_case_validation import assert_error
 from test_paths_agree import assert_paths_agree
 
 from solver import build_model, parse_case, run_sweep, solve_speed
-from solver.case import train_length
-from solver.trains import HSLM_A, describe_train, hslm_a_axles, train_layout
-from solver.vehicles import G
+from solver.case.library import HSLM_A, hslm_a_axles
+from solver.model.trains import describe_train, train_layout
+from solver.model.vehicles import G
 
 HSLM_DATA = json.loads((ROOT / "examples" / "data" / "hslm-a.json").read_text())["trains"]
 SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
@@ -61,7 +61,7 @@ def test_hslm_a_matches_the_standard_and_the_axle_list(name):
     np.testing.assert_allclose(-veh.offset, ref["axle_positions"], atol=1e-9)
     assert veh.n_dof == 0 and np.all(veh.load == P) and veh.load.sum() == pytest.approx((2 * N + 14) * P)
     assert np.all(veh.wheel_block == -1) and np.all(veh.bogie_y == -1) and not veh.m_w.any()
-    assert train_length(case) == pytest.approx(ref["axle_positions"][-1])
+    assert case.consist().length == pytest.approx(ref["axle_positions"][-1])
 
 
 def test_hslm_a1_is_50_axles_over_397_525_m():
@@ -155,7 +155,7 @@ def test_one_group_of_identical_vehicles_gives_the_old_numbers_exactly():
     new["train"] = {"vehicles": [dict(new.pop("vehicle"), Ld=old["train"]["Ld"], count=old["train"]["n_vehicles"])]}
     a, b = build_model(parse_case(old)), build_model(parse_case(new))
     assert a.passage_length == b.passage_length
-    for path in ("production", "literal"):
+    for path in ("woodbury", "direct"):
         assert solve_speed(a, 70.0, path) == solve_speed(b, 70.0, path)
 
 
@@ -194,14 +194,14 @@ def test_mixed_consist_layout():
     np.testing.assert_allclose(o[2, 3] - o[1, 3], -(8.75 + 8.75 + 6.0))
     lengths = [13.0 + 3.0, 20.0, 20.0, 20.0, 20.0, 16.0]
     gaps = [5.0 - 1.5 - 1.25, 6.0 - 2.5, 6.0 - 2.5, 6.5 - 2.5, 6.0 - 1.25 - 1.5]
-    assert train_length(case) == pytest.approx(sum(lengths) + sum(gaps)) == pytest.approx(-o.min())
+    assert case.consist().length == pytest.approx(sum(lengths) + sum(gaps)) == pytest.approx(-o.min())
     assert veh.load.sum() == pytest.approx(G * sum(4 * c["wheelset"]["mass"] + 2 * c["bogie"]["mass"] + c["car_body"]["mass"]
                                                    for c in [POWER_CAR, VEHICLE, VEHICLE, VEHICLE, VEHICLE, POWER_CAR]))
     assert np.all(veh.m_w[16:20] == 0) and np.all(veh.bogie_y[16:20] == -1)  # the moving-force coach
 
 
 @pytest.mark.parametrize("base", ["lou2007-verification", "lou2007-ex2-simple-spans"])
-def test_production_equals_literal_on_a_mixed_consist(base):
+def test_woodbury_equals_direct_on_a_mixed_consist(base):
     monitors = MIXED_MONITORS if base == "lou2007-verification" else \
         [{"name": "bridge_mid", "on": "bridge", "x": 39.0}, {"name": "rail_mid", "on": "rail", "x": 39.0}] + MIXED_MONITORS[1:]
     assert_paths_agree(with_train({"vehicles": MIXED}, name=base, monitors=monitors))

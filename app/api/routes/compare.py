@@ -10,7 +10,7 @@ from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
 import solver
-from solver import plots
+from solver.post import plots
 from app.api.deps import OwnerDep, SessionDep
 from app.api.routes.results import ERRORS, MEDIA, document
 

@@ -42,9 +42,8 @@ from app.api.routes.results import MEDIA
 from app.core import store
 from app.core.db import session_scope
 from app.models import ErrorPublic
-from solver import plots
-from solver.case import BridgeMonitor, VehicleMonitor
-from solver.envelope import train_cases
+from solver.post import plots
+from solver.case import BridgeMonitor, VehicleMonitor, train_cases
 from solver.model import default_monitors
 from solver.sweep import time_grid
 
@@ -69,7 +68,7 @@ def history_case(case: solver.Case) -> tuple[solver.Case, set[str]]:
     for kind in (BridgeMonitor, VehicleMonitor):
         if not any(isinstance(m, kind) for m in monitors):
             extra += [d for d in default_monitors(case) if isinstance(d, kind) and d.name not in names]
-    if case.train.n_vehicles == 1:  # the leading car is also the trailing one
+    if case.single_train.n_vehicles == 1:  # the leading car is also the trailing one
         extra = [m for m in extra if m.name != "car_last_cg"]
     return case.model_copy(update={"monitors": monitors + extra}), {m.name for m in extra}
 
@@ -142,7 +141,7 @@ Train = Annotated[str | None, Query(max_length=200, description="Of a job over s
 def job_train(case: solver.Case, train: str | None) -> tuple[solver.Case, str | None]:
     """The single-train case of the history: of a case with several trains, the one named ``train``
     (required); else the case itself (``train`` not allowed)."""
-    if case.trains is None:
+    if not case.several_trains:
         if train is not None:
             raise solver.CaseError([{"loc": ["query", "train"], "path": "$.query.train",
                                      "msg": "this job runs one train: leave out train"}])

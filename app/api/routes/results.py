@@ -8,7 +8,7 @@ from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import Response
 
 import solver
-from solver import plots
+from solver.post import plots
 from app import service
 from app.api.deps import OwnerDep, SessionDep
 from app.api.routes.jobs import job_or_404

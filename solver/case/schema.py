@@ -1,4 +1,4 @@
-"""The case document (DESIGN.md section 4) as pydantic v2 models.
+"""The case document as pydantic v2 models (docs/case-reference.md lists every field).
 
 These models are the single definition of a case: the CLI, the API and the
 worker all validate through :func:`parse_case`.
@@ -14,113 +14,21 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from typing import Annotated, Any, ClassVar, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
-from pydantic_core import InitErrorDetails, PydanticCustomError
+from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 
-from solver.trains import HSLM_A, LIBRARY, train_layout
-
-#: Relative tolerance with which the element length must divide a length.
-DIVISION_RTOL = 1e-9
-
-
-class Strict(BaseModel):
-    """Base of every case model: strict types, no unknown fields, finite numbers."""
-
-    model_config = ConfigDict(strict=True, extra="forbid", allow_inf_nan=False)
-
-
-def _positive(unit: str, description: str) -> Any:
-    return Field(gt=0, description=f"{description} [{unit}]")
-
-
-def _non_negative(unit: str, description: str) -> Any:
-    return Field(ge=0, description=f"{description} [{unit}]")
-
-
-DampingRatio = Annotated[float, Field(ge=0, lt=1, description="Damping ratio ζ [-]")]
-
-
-class CarBody(Strict):
-    mass: float = _positive("kg", "Car-body mass m_c")
-    pitch_inertia: float | None = Field(
-        default=None, ge=0, description="Car-body pitch inertia J_c [kg m^2]; required by the full model"
-    )
-
-
-class Bogie(Strict):
-    mass: float = _positive("kg", "Bogie-frame mass m_t")
-    pitch_inertia: float = _positive("kg m^2", "Bogie pitch inertia J_t")
-
-
-class Wheelset(Strict):
-    mass: float = _positive("kg", "Wheelset mass m_w")
-
-
-class Suspension(Strict):
-    stiffness: float = _positive("N/m", "Spring stiffness k")
-    damping: float = _non_negative("N s/m", "Damping coefficient c")
-
-
-class Geometry(Strict):
-    L1: float = _positive("m", "Car-body CG to rear bogie centre L1")
-    L2: float = _positive("m", "Car-body CG to front bogie centre L2")
-    Lt: float = _positive("m", "Half the bogie axle base L_t")
-
-    @model_validator(mode="after")
-    def _bogies_do_not_overlap(self) -> Geometry:
-        if self.L1 + self.L2 < 2 * self.Lt:
-            _fail(("Lt",), self.Lt, "the two bogies overlap: L1 + L2 must be at least 2·Lt")
-        return self
-
-
-class _VehicleBase(Strict):
-    car_body: CarBody
-    bogie: Bogie
-    wheelset: Wheelset
-    geometry: Geometry
-
-
-class FullVehicle(_VehicleBase):
-    """Paper Fig. 2: car body (y_c, θ_c), two bogies (y_t, θ_t), four wheelsets."""
-
-    model: Literal["full"]
-    primary: Suspension
-    secondary: Suspension
-
-    @model_validator(mode="after")
-    def _needs_pitch_inertia(self) -> FullVehicle:
-        if not self.car_body.pitch_inertia:
-            _fail(("car_body", "pitch_inertia"), self.car_body.pitch_inertia,
-                  "the full vehicle model needs a positive car-body pitch inertia")
-        return self
-
-
-class HalfVehicle(_VehicleBase):
-    """Paper Fig. 5: two two-wheelset half vehicles (y_c, y_t, θ_t) per vehicle."""
-
-    model: Literal["half"]
-    primary: Suspension
-    secondary: Suspension
-
-
-class MovingForceVehicle(_VehicleBase):
-    """Static axle loads P_h only; suspensions, if given, are ignored."""
-
-    model: Literal["moving_force"]
-    primary: Suspension | None = None
-    secondary: Suspension | None = None
-
-
-Vehicle = Annotated[Union[FullVehicle, HalfVehicle, MovingForceVehicle], Field(discriminator="model")]
-
+from solver.case.base import DIVISION_RTOL, DampingRatio, Strict, detail, fail, non_negative, positive
+from solver.case.consist import Consist, consist_of
+from solver.case.library import HSLM_A, LIBRARY
+from solver.case.vehicle import FullVehicle, HalfVehicle, MovingForceVehicle, Vehicle
 
 class Train(Strict):
     """The paper's train: ``n_vehicles`` copies of the case's ``vehicle``."""
 
     n_vehicles: int = Field(ge=1, le=200, description="Number of identical vehicles N_v [-]")
-    Ld: float = _positive("m", "Rear bogie centre of a vehicle to front bogie centre of the next, L_d")
+    Ld: float = positive("m", "Rear bogie centre of a vehicle to front bogie centre of the next, L_d")
 
     kind: ClassVar[str] = "uniform"
 
@@ -140,10 +48,10 @@ class LibraryTrain(Strict):
     def _fits_the_library(self) -> LibraryTrain:
         if self.library in HSLM_A:
             if self.model not in (None, "moving_force"):
-                _fail(("model",), self.model, f"{self.library} is a load model of moving axle forces: "
+                fail(("model",), self.model, f"{self.library} is a load model of moving axle forces: "
                       "leave model out (or give moving_force)")
             if self.n_vehicles is not None:
-                _fail(("n_vehicles",), self.n_vehicles, f"{self.library} has a fixed composition: leave n_vehicles out")
+                fail(("n_vehicles",), self.n_vehicles, f"{self.library} has a fixed composition: leave n_vehicles out")
         return self
 
 
@@ -197,7 +105,7 @@ class ConsistTrain(Strict):
             problems.append((("vehicles",), None, "a consist has at most 200 vehicles"))
         if problems:
             raise ValidationError.from_exception_data(
-                "Case", [_detail(loc, value, msg, "value_inconsistent") for loc, value, msg in problems])
+                "Case", [detail(loc, value, msg, "value_inconsistent") for loc, value, msg in problems])
         return self
 
 
@@ -216,20 +124,20 @@ AnyTrain = Annotated[
 
 
 class Rail(Strict):
-    E: float = _positive("Pa", "Young's modulus of the rail E_r")
-    I: float = _positive("m^4", "Second moment of area of the rail I_r")
-    mass_per_length: float = _positive("kg/m", "Rail mass per length m_r")
+    E: float = positive("Pa", "Young's modulus of the rail E_r")
+    I: float = positive("m^4", "Second moment of area of the rail I_r")
+    mass_per_length: float = positive("kg/m", "Rail mass per length m_r")
     damping_ratio: DampingRatio = 0.0
 
 
 class RailBed(Strict):
-    stiffness: float = _non_negative("N/m^2", "Rail-bed stiffness per length k_rb")
-    damping: float = _non_negative("N s/m^2", "Rail-bed damping per length c_rb")
+    stiffness: float = non_negative("N/m^2", "Rail-bed stiffness per length k_rb")
+    damping: float = non_negative("N s/m^2", "Rail-bed damping per length c_rb")
 
 
 class Track(Strict):
-    left_approach: float = _non_negative("m", "Track length on the left embankment")
-    right_approach: float = _non_negative("m", "Track length on the right embankment")
+    left_approach: float = non_negative("m", "Track length on the left embankment")
+    right_approach: float = non_negative("m", "Track length on the right embankment")
     rail_ends: Literal["pinned", "free"] = "pinned"
     rail: Rail
     bed: RailBed
@@ -237,7 +145,7 @@ class Track(Strict):
     @model_validator(mode="after")
     def _rail_is_supported(self) -> Track:
         if self.rail_ends == "free" and self.bed.stiffness == 0:
-            _fail(("bed", "stiffness"), 0.0, "a rail with free ends needs a positive rail-bed stiffness "
+            fail(("bed", "stiffness"), 0.0, "a rail with free ends needs a positive rail-bed stiffness "
                   "(otherwise it floats: it has rigid-body modes and no static solution)")
         return self
 
@@ -246,9 +154,9 @@ class Bridge(Strict):
     spans: list[Annotated[float, Field(gt=0, description="Span length [m]")]] = Field(
         min_length=1, max_length=100, description="Span lengths of one continuous deck [m]"
     )
-    E: float = _positive("Pa", "Young's modulus of the deck E_b")
-    I: float = _positive("m^4", "Second moment of area of the deck I_b")
-    mass_per_length: float = _positive("kg/m", "Deck mass per length m_b")
+    E: float = positive("Pa", "Young's modulus of the deck E_b")
+    I: float = positive("m^4", "Second moment of area of the deck I_b")
+    mass_per_length: float = positive("kg/m", "Deck mass per length m_b")
     damping_ratio: DampingRatio = 0.0
 
     @property
@@ -257,20 +165,20 @@ class Bridge(Strict):
 
 
 class Mesh(Strict):
-    element_length: float = _positive("m", "Length l of every rail and bridge element")
+    element_length: float = positive("m", "Length l of every rail and bridge element")
 
 
 class SpeedRange(Strict):
-    start: float = _positive("m/s", "First speed")
-    stop: float = _positive("m/s", "Last speed (inclusive)")
-    step: float = _positive("m/s", "Speed increment")
+    start: float = positive("m/s", "First speed")
+    stop: float = positive("m/s", "Last speed (inclusive)")
+    step: float = positive("m/s", "Speed increment")
 
     @model_validator(mode="after")
     def _ordered(self) -> SpeedRange:
         if self.stop < self.start:
-            _fail(("stop",), self.stop, "stop must not be below start")
+            fail(("stop",), self.stop, "stop must not be below start")
         if self.count > MAX_SPEEDS:
-            _fail(("step",), self.step, f"the range gives {self.count} speeds; at most {MAX_SPEEDS} are allowed")
+            fail(("step",), self.step, f"the range gives {self.count} speeds; at most {MAX_SPEEDS} are allowed")
         return self
 
     @property
@@ -342,11 +250,11 @@ class ProfileIrregularity(Strict):
     @model_validator(mode="after")
     def _samples(self) -> ProfileIrregularity:
         if len(self.r) != len(self.x):
-            _fail(("r",), len(self.r), f"there are {len(self.x)} positions x but {len(self.r)} values r")
+            fail(("r",), len(self.r), f"there are {len(self.x)} positions x but {len(self.r)} values r")
         steps = [b - a for a, b in zip(self.x, self.x[1:])]
         if min(steps) <= 0:
             k = steps.index(min(steps)) + 1
-            _fail(("x", k), self.x[k], "the positions x must increase strictly")
+            fail(("x", k), self.x[k], "the positions x must increase strictly")
         return self
 
 
@@ -357,15 +265,15 @@ class PsdIrregularity(Strict):
     kind: Literal["psd"]
     spectrum: Literal[SPECTRA] = Field(description="german_low, german_high (high-speed track), fra_1 … fra_6")
     seed: int = Field(ge=0, le=2**63 - 1, description="Seed of the random phases [-]")
-    wavelength_min: float = _positive("m", "Shortest wavelength λ_min")
-    wavelength_max: float = _positive("m", "Longest wavelength λ_max")
+    wavelength_min: float = positive("m", "Shortest wavelength λ_min")
+    wavelength_max: float = positive("m", "Longest wavelength λ_max")
     n_waves: int = Field(default=2000, ge=16, le=100_000, description="Number of cosines [-]")
     ramp: float = _RAMP
 
     @model_validator(mode="after")
     def _band(self) -> PsdIrregularity:
         if self.wavelength_max <= self.wavelength_min:
-            _fail(("wavelength_max",), self.wavelength_max, "wavelength_max must exceed wavelength_min")
+            fail(("wavelength_max",), self.wavelength_max, "wavelength_max must exceed wavelength_min")
         return self
 
     @property
@@ -379,7 +287,7 @@ class SinusoidIrregularity(Strict):
 
     kind: Literal["sinusoid"]
     amplitude: float = Field(ge=-0.1, le=0.1, description="Amplitude A [m]")
-    wavelength: float = _positive("m", "Wavelength λ")
+    wavelength: float = positive("m", "Wavelength λ")
     ramp: float = _RAMP
 
 
@@ -414,7 +322,7 @@ class Checks(Strict):
     """Code checks over the speeds up to 1.2 × ``design_speed`` (EN 1991-2 6.4.6.2; :mod:`solver.checks`).
     A limit left out takes the code's value."""
 
-    design_speed: float = _positive("m/s", "Design (maximum line) speed v_d; checked up to 1.2 v_d")
+    design_speed: float = positive("m/s", "Design (maximum line) speed v_d; checked up to 1.2 v_d")
     track: Literal["ballasted", "direct_fastening"] = Field(
         default="ballasted", description="Track form: deck acceleration limit 3.5 (ballasted) or 5 m/s^2 "
                                          "(direct fastening), EN 1990 A2.4.4.2.1(4)P")
@@ -432,13 +340,19 @@ class Checks(Strict):
 
 
 class Case(Strict):
-    """A whole train–track–bridge case (DESIGN.md section 4)."""
+    """A whole train–track–bridge case.
+
+    After parsing, the trains are one list, ``trains`` (a case given with ``train`` has a list of one);
+    each entry keeps the form it was given in ({n_vehicles, Ld}, {library}, {vehicles}) and resolves to
+    its vehicles with :meth:`consist`.
+    """
 
     name: str = Field(min_length=1, max_length=200)
     vehicle: Vehicle | None = Field(default=None, description="The vehicle a {n_vehicles, Ld} train repeats")
-    train: AnyTrain | None = Field(default=None, description="The train; or give trains (several)")
-    trains: list[AnyTrain] | None = Field(default=None, min_length=1, max_length=20, description=(
-        "Several trains over the same structure: the results report each and the envelope (solver.envelope); "
+    train: AnyTrain | None = Field(default=None, exclude=True, description=(
+        "The train (input only: a case given with train holds it as trains, a list of one); or give trains"))
+    trains: list[AnyTrain] = Field(default_factory=list, min_length=1, max_length=20, description=(
+        "The trains over the same structure; with several the results report each and their envelope; "
         "\"train\": {\"library\": \"HSLM-A\"} stands for the ten HSLM-A1 … A10"))
     track: Track | None
     bridges: list[Bridge] = Field(min_length=1, max_length=50)
@@ -460,10 +374,47 @@ class Case(Strict):
         return self.track.left_approach if self.track else 0.0
 
     @property
+    def bridge_starts(self) -> list[float]:
+        """x of the start of each bridge [m]."""
+        return [self.bridge_start + sum(b.length for b in self.bridges[:i]) for i in range(len(self.bridges))]
+
+    @property
     def model_length(self) -> float:
         """Length of the modelled running surface (track, or the bridges) [m]."""
         extra = self.track.left_approach + self.track.right_approach if self.track else 0.0
         return self.bridges_length + extra
+
+    @property
+    def several_trains(self) -> bool:
+        """Whether the case runs several trains (an envelope)."""
+        return len(self.trains) > 1
+
+    @property
+    def single_train(self) -> AnyTrain:
+        """The train of a one-train case (each case of :func:`solver.post.envelope.train_cases` has one)."""
+        if len(self.trains) != 1:
+            raise ValueError(f"the case has {len(self.trains)} trains: take one case per train (train_cases)")
+        return self.trains[0]
+
+    def consist(self, train: AnyTrain | None = None) -> Consist:
+        """The vehicles of ``train`` (default: the case's single train) in running order."""
+        return consist_of(train if train is not None else self.single_train, self.vehicle)
+
+    def locate(self, x: float, bridge: int | None = None) -> Location:
+        """Where ``x`` [m] is: the bridge (``bridge``, or the first that ends at or after x; the last beyond
+        them) and the span of that bridge that contains x, within a relative tolerance of 1e-9."""
+        starts = self.bridge_starts
+        tol = 1e-9 * max(1.0, x)
+        if bridge is None:
+            bridge = next((i for i, b in enumerate(self.bridges) if x <= starts[i] + b.length + tol),
+                          len(self.bridges) - 1)
+        spans = self.bridges[bridge].spans
+        at = starts[bridge]
+        for j, span in enumerate(spans):
+            if x <= at + span + tol or j == len(spans) - 1:
+                return Location(bridge, j, starts[bridge], at, float(span))
+            at += span
+        raise AssertionError("unreachable: the last span returns")
 
     @model_validator(mode="before")
     @classmethod
@@ -477,31 +428,75 @@ class Case(Strict):
     @model_validator(mode="after")
     def _consistent(self) -> Case:
         problems = list(_division_problems(self))
-        if self.trains is None:
-            problems += _train_dependent_problems(self) if self.train is not None else [
-                (("train",), None, "this field is required (a train, or trains: a list of them)")]
-        elif self.train is not None:
+        if self.train is not None and self.trains:
             problems.append((("trains",), None, "give either train or trains, not both"))
-        else:  # each train with the rest of the case; a problem shared by several trains is said once
-            for k, train in enumerate(self.trains):
-                mixed = self.vehicle is not None and any(t.kind == "uniform" for t in self.trains)
-                for loc, value, msg in _train_dependent_problems(self.model_copy(update={"train": train, "trains": None})):
-                    if mixed and loc == ("vehicle",):  # the vehicle serves the trains {n_vehicles, Ld}
-                        continue
-                    item = ((("trains", k) + loc[1:]) if loc[:1] == ("train",) else loc, value, msg)
-                    if all(item[0] != p[0] or item[2] != p[2] for p in problems):
-                        problems.append(item)
+        elif self.train is not None:  # one representation after parsing: a list of trains
+            self.trains, self.train = [self.train], None
+            problems += _train_dependent_problems(self, [("train",)])
+        elif not self.trains:
+            problems.append((("train",), None, "this field is required (a train, or trains: a list of them)"))
+        else:
+            problems += _train_dependent_problems(self, [("trains", k) for k in range(len(self.trains))])
         if problems:
-            raise ValidationError.from_exception_data("Case", [_detail(loc, value, msg) for loc, value, msg in problems])
+            raise ValidationError.from_exception_data("Case", [detail(loc, value, msg) for loc, value, msg in problems])
         return self
 
 
-def _train_dependent_problems(case: Case) -> list:
-    train = list(_train_problems(case))
-    if train:  # the checks below need the train's layout, and so its vehicle
-        return train
-    return (list(_monitor_problems(case)) + list(_braking_problems(case)) + list(_irregularity_problems(case))
-            + list(_solution_problems(case)))
+def train_cases(case: Case) -> list[tuple[str, Case]]:
+    """(name, one-train case) for every train of ``case``: library trains by their name, others as ``train<k>``;
+    a repeated name gets ``#<k>``.  A one-train case gives itself."""
+    if not case.several_trains:
+        return [(_train_name(case.trains[0], 0), case)]
+    out, seen = [], set()
+    for k, train in enumerate(case.trains):
+        name = _train_name(train, k)
+        if name in seen:
+            name = f"{name}#{k}"
+        seen.add(name)
+        out.append((name, case.model_copy(update={"trains": [train]})))
+    return out
+
+
+def _train_name(train: AnyTrain, k: int) -> str:
+    return train.library if train.kind == "library" else f"train{k}"
+
+
+@dataclass(frozen=True)
+class Location:
+    """A place on the bridges (:meth:`Case.locate`): bridge and span index, the x where the bridge and the
+    span start [m], and the span's length [m]."""
+
+    bridge: int
+    span: int
+    bridge_start: float
+    span_start: float
+    span_length: float
+
+
+def _train_dependent_problems(case: Case, where: list[tuple]) -> list:
+    """Problems that need the trains (``where``: the JSON location of each); one shared by several trains is
+    said once."""
+    problems = list(_vehicle_problems(case))
+    if problems:  # the checks below need the trains' vehicles
+        return problems
+    problems += _monitor_problems(case)
+    for train in case.trains:
+        consist = case.consist(train)
+        for item in (list(_vehicle_monitor_problems(case, consist)) + list(_braking_problems(case, consist))
+                     + list(_solution_problems(case, consist))):
+            if all(item[0] != p[0] or item[2] != p[2] for p in problems):
+                problems.append(item)
+    return problems + list(_irregularity_problems(case))
+
+
+def _vehicle_problems(case: Case):
+    uniform = any(t.kind == "uniform" for t in case.trains)
+    if uniform and case.vehicle is None:
+        yield ("vehicle",), None, ("this field is required: the train {n_vehicles, Ld} repeats the case's vehicle "
+                                   "(or give a library train or a consist of vehicles)")
+    elif not uniform and case.vehicle is not None:
+        yield ("vehicle",), "vehicle", ("this vehicle would not be used: a library train or a consist defines its "
+                                        "own vehicles; remove the field")
 
 
 def elements_in(length: float, element_length: float) -> int | None:
@@ -531,26 +526,17 @@ def _on_node(x: float, l: float) -> bool:
 
 
 def _monitor_problems(case: Case):
+    """Problems of the monitors on beams, and repeated monitor names."""
     if not case.monitors:
         return
     seen: set[str] = set()
     l = case.mesh.element_length
-    start, end = case.bridge_start, case.bridge_start + case.bridges_length
     for k, monitor in enumerate(case.monitors):
         loc = ("monitors", k)
         if monitor.name in seen:
             yield loc + ("name",), monitor.name, f"the monitor name {monitor.name!r} is used twice"
         seen.add(monitor.name)
         if monitor.on == "vehicle":
-            cars = train_layout(case).cars
-            n = len(cars)
-            if not any(car.has_dof for car in cars):
-                yield loc + ("on",), monitor.on, "moving forces have no car body: vehicle monitors need the full or half model"
-            elif not -n <= monitor.vehicle < n:
-                yield loc + ("vehicle",), monitor.vehicle, f"the train has {n} vehicles: use 0..{n - 1} or -{n}..-1"
-            elif not cars[monitor.vehicle].has_dof:
-                yield loc + ("vehicle",), monitor.vehicle, (f"vehicle {monitor.vehicle} of the consist is a moving "
-                                                           "force, which has no car body to monitor")
             continue
         if not _on_node(monitor.x, l):
             yield loc + ("x",), monitor.x, f"x = {monitor.x} m is not a mesh node (a multiple of the element length {l} m)"
@@ -561,33 +547,51 @@ def _monitor_problems(case: Case):
             elif monitor.x > case.model_length * (1 + DIVISION_RTOL):
                 yield loc + ("x",), monitor.x, f"x = {monitor.x} m is beyond the end of the track at {case.model_length} m"
             continue
-        yield from _bridge_monitor_problems(case, monitor, loc, start, end)
+        yield from _bridge_monitor_problems(case, monitor, loc)
 
 
-def _bridge_monitor_problems(case: Case, monitor: BridgeMonitor, loc: tuple, start: float, end: float):
+def _vehicle_monitor_problems(case: Case, consist: Consist):
+    """Problems of the vehicle monitors with the train ``consist``."""
+    models = consist.models
+    n = len(models)
+    for k, monitor in enumerate(case.monitors or []):
+        if monitor.on != "vehicle":
+            continue
+        loc = ("monitors", k)
+        if not any(m != "moving_force" for m in models):
+            yield loc + ("on",), monitor.on, "moving forces have no car body: vehicle monitors need the full or half model"
+        elif not -n <= monitor.vehicle < n:
+            yield loc + ("vehicle",), monitor.vehicle, f"the train has {n} vehicles: use 0..{n - 1} or -{n}..-1"
+        elif models[monitor.vehicle] == "moving_force":
+            yield loc + ("vehicle",), monitor.vehicle, (f"vehicle {monitor.vehicle} of the consist is a moving "
+                                                       "force, which has no car body to monitor")
+
+
+def _bridge_monitor_problems(case: Case, monitor: BridgeMonitor, loc: tuple):
+    start, end = case.bridge_start, case.bridge_start + case.bridges_length
     tol = DIVISION_RTOL * max(1.0, end)
     if not start - tol <= monitor.x <= end + tol:
         yield loc + ("x",), monitor.x, f"x = {monitor.x} m is not on a bridge (the bridges run from {start} m to {end} m)"
         return
+    starts = case.bridge_starts
     if monitor.bridge is not None:
         if monitor.bridge >= len(case.bridges):
             yield loc + ("bridge",), monitor.bridge, f"there are only {len(case.bridges)} bridges"
             return
-        b0 = start + sum(b.length for b in case.bridges[: monitor.bridge])
+        b0 = starts[monitor.bridge]
         b1 = b0 + case.bridges[monitor.bridge].length
         if not b0 - tol <= monitor.x <= b1 + tol:
             yield loc + ("x",), monitor.x, f"x = {monitor.x} m is not on bridge {monitor.bridge} ({b0} m to {b1} m)"
         return
-    joints = [start + sum(b.length for b in case.bridges[:i]) for i in range(1, len(case.bridges))]
-    if any(abs(monitor.x - j) <= tol for j in joints):
+    if any(abs(monitor.x - j) <= tol for j in starts[1:]):
         yield loc + ("bridge",), None, f"x = {monitor.x} m is a joint between two bridges: name the bridge"
 
 
-def _braking_problems(case: Case):
+def _braking_problems(case: Case, consist: Consist):
     a = case.analysis.acceleration
     if a >= 0:
         return
-    distance = case.model_length + train_length(case)
+    distance = case.model_length + consist.length
     v0 = case.analysis.speeds.start
     if v0 * v0 + 2 * a * distance <= 0:
         yield ("analysis", "acceleration"), a, (
@@ -595,30 +599,30 @@ def _braking_problems(case: Case):
         )
 
 
-def train_length(case: Case) -> float:
-    """Distance from the leading to the trailing axle of the train [m] (:func:`solver.trains.train_layout`).
-
-    Each vehicle spans L1 + L2 + 2·L_t between its outer axles and follows
-    the one ahead at d = L1 + L2 + L_d.
-    """
-    return train_layout(case).length
-
-
-def _train_problems(case: Case):
-    if case.train.kind == "uniform":
-        if case.vehicle is None:
-            yield ("vehicle",), None, ("this field is required: the train {n_vehicles, Ld} repeats the case's vehicle "
-                                       "(or give a library train or a consist of vehicles)")
-    elif case.vehicle is not None:
-        yield ("vehicle",), "vehicle", ("this vehicle would not be used: a library train or a consist defines its own "
-                                        "vehicles; remove the field")
+def modal_path_problem(case: Case, consist: Consist | None = None) -> str | None:
+    """Why the modal path (:mod:`solver.solve.modal`) cannot run ``case`` with the train ``consist`` (default:
+    every train of the case), or None where it can."""
+    if case.track is not None:
+        return "the case has a track (the modal path takes wheels directly on the decks)"
+    if any(len(b.spans) != 1 for b in case.bridges):
+        return "a bridge is continuous over several spans (the modal path takes simply supported single spans)"
+    consists = [consist] if consist is not None else [case.consist(t) for t in case.trains]
+    if any(m != "moving_force" for c in consists for m in c.models):
+        return "the train has vehicles with suspensions (the modal path takes moving forces only)"
+    if case.analysis.acceleration != 0:
+        return "the train accelerates (the modal path takes a constant speed)"
+    return None
 
 
-def _solution_problems(case: Case):
+def uses_modal(case: Case) -> bool:
+    """Whether the case is solved by the modal path (``analysis.solution`` modal, or auto where it applies)."""
+    solution = case.analysis.solution
+    return solution == "modal" or (solution == "auto" and modal_path_problem(case) is None)
+
+
+def _solution_problems(case: Case, consist: Consist):
     if case.analysis.solution == "modal":
-        from solver.modal_fast import modal_problem
-
-        why = modal_problem(case)
+        why = modal_path_problem(case, consist)
         if why:
             yield ("analysis", "solution"), "modal", f"the modal path does not apply: {why}; use finite_element or auto"
 
@@ -642,15 +646,6 @@ def _irregularity_problems(case: Case):
             yield ("irregularity", "n_waves"), spec.n_waves, (
                 f"{spec.n_waves} waves over the band repeat every {spec.period:.4g} m, less than the running surface "
                 f"of {length} m: give more waves")
-
-
-def _detail(loc: tuple, value: Any, message: str, kind: str = "case_inconsistent") -> InitErrorDetails:
-    return InitErrorDetails(type=PydanticCustomError(kind, message), loc=loc, input=value)
-
-
-def _fail(loc: tuple, value: Any, message: str) -> None:
-    """Raise a consistency error from a nested model (its location passes through union tags)."""
-    raise ValidationError.from_exception_data("Case", [_detail(loc, value, message, "value_inconsistent")])
 
 
 class CaseError(ValueError):

@@ -1,4 +1,4 @@
-"""The literal solution path: eq. (1) assembled in full at every step.
+"""The direct solution path: eq. (1) assembled in full at every step.
 
 At each step the global time-dependent matrices M(t), C(t), K(t) and load
 F(t) of eq. (1) are assembled as sparse matrices — the constant structural
@@ -6,7 +6,7 @@ and vehicle blocks plus, for every wheel on the running surface, the terms
 of eqs. 12–14 (M_rr2, C_rr1, K_rr2), 21–24 (K_vr, K_rv, C_vr, C_rv) and
 26–28 (F_v, F_r) — and the effective system of the step rule is solved by a
 sparse direct solver.  It is plain on purpose: it is the reference that the
-production path (:mod:`solver.production`) must reproduce.
+Woodbury path (:mod:`solver.solve.woodbury`) must reproduce.
 
 Global DOF order: the structure DOFs (:mod:`solver.model`) then the vehicle DOFs.
 """
@@ -17,10 +17,11 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from solver.integrators import StepRule, advance
-from solver.kinematics import Motion, wheel_shapes
 from solver.model import Model
-from solver.states import StateHistory, Irregularity, smooth
+from solver.model.irregularity import Irregularity, smooth
+from solver.model.kinematics import Motion, wheel_shapes
+from solver.solve.integrators import StepRule, advance
+from solver.solve.states import StateHistory
 
 
 def assemble_system(model: Model, x_lead: float, speed: float, accel: float, irregularity: Irregularity = smooth):
@@ -77,7 +78,7 @@ def _constant_blocks(model: Model):
         return tuple(sp.block_diag([S, sp.csr_matrix(V)], format="csc") if veh.n_dof else S.tocsc()
                      for S, V in ((model.M_s, veh.M), (model.C_s, veh.C), (model.K_s, veh.K)))
 
-    return model.cached("literal_blocks", blocks)
+    return model.cached("direct_blocks", blocks)
 
 
 def initial_acceleration(model: Model, motion: Motion, irregularity: Irregularity = smooth) -> np.ndarray:
@@ -88,7 +89,7 @@ def initial_acceleration(model: Model, motion: Motion, irregularity: Irregularit
     return spla.spsolve(M.tocsc(), F)
 
 
-def march_literal(model: Model, motion: Motion, rule: StepRule, n_steps: int,
+def march_direct(model: Model, motion: Motion, rule: StepRule, n_steps: int,
                   irregularity: Irregularity = smooth) -> StateHistory:
     """Integrate eq. (1) over ``n_steps`` steps of ``rule.dt``, assembling and solving it at every step."""
     c = rule.coefficients

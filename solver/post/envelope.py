@@ -11,32 +11,29 @@ own ``monitors`` are the envelope, per speed:
   ``dmf[i]`` is the largest train DMF at that speed, not ``max[i] / static_max``);
 
 and beside every such list ``governing_train[stat]`` names, per speed, the
-train it comes from.  Code checks (:mod:`solver.checks`) read the envelope
+train it comes from.  Code checks (:mod:`solver.post.checks`) read the envelope
 and name the governing train.  A single-train case's document is unchanged.
 """
 
 from __future__ import annotations
 
-from typing import Callable
-
-from solver.case import Case
-from solver.trains import describe_train
+from solver.case import Case, train_cases
+from solver.model.trains import describe_train
+from solver.post.checks import evaluate_checks
 
 LARGEST = ("max", "max_abs", "filtered_max_abs", "dmf", "dmf_min")
 SMALLEST = ("min",)
 
 
-def train_cases(case: Case) -> list[tuple[str, Case]]:
-    """(name, single-train case) for every train of ``case.trains``: library trains by their name, others as
-    ``train<k>``; a repeated name gets ``#<k>``."""
-    out, seen = [], set()
-    for k, train in enumerate(case.trains):
-        name = train.library if train.kind == "library" else f"train{k}"
-        if name in seen:
-            name = f"{name}#{k}"
-        seen.add(name)
-        out.append((name, case.model_copy(update={"train": train, "trains": None})))
-    return out
+def speed_index(train: int, speed: int, n_speeds: int) -> int:
+    """The index k = t·S + j of speed ``speed`` (j) of train ``train`` (t) in a job over several trains, each
+    run over the same ``n_speeds`` (S) speeds; a one-train job has t = 0 and k = j."""
+    return train * n_speeds + speed
+
+
+def train_and_speed(k: int, n_speeds: int) -> tuple[int, int]:
+    """(t, j) of the speed index k = t·S + j (:func:`speed_index`)."""
+    return divmod(k, n_speeds)
 
 
 def _pick(values: list, better) -> tuple:
@@ -72,8 +69,6 @@ def _envelope_block(blocks: list[tuple[str, dict]]) -> dict:
 
 def envelope_document(case: Case, documents: list[tuple[str, dict]]) -> dict:
     """The results document of a several-train case from its trains' documents ``(name, document)``."""
-    from solver.checks import evaluate_checks
-
     first = documents[0][1]
     monitors = {}
     for name in dict.fromkeys(m for _, d in documents for m in d["monitors"]):
@@ -115,20 +110,6 @@ def _grouped_warnings(documents: list[tuple[str, dict]]) -> list[str]:
         for w in d["warnings"]:
             by_text.setdefault(w, []).append(t)
     return [f"{'all trains' if len(ts) == len(documents) else ', '.join(ts)}: {w}" for w, ts in by_text.items()]
-
-
-def run_envelope(case: Case, speeds: list[float] | None, workers: int, path: str,
-                 on_progress: Callable[[int, int], None]) -> dict:
-    """Every train's sweep (:func:`solver.sweep.run_sweep`) and the envelope document."""
-    from solver.sweep import run_sweep
-
-    subs = train_cases(case)
-    n = len(speeds) if speeds is not None else case.analysis.speeds.count
-    documents = []
-    for k, (name, sub) in enumerate(subs):
-        doc = run_sweep(sub, speeds, workers, path, lambda done, total, k=k: on_progress(k * n + done, len(subs) * n))
-        documents.append((name, doc))
-    return envelope_document(case, documents)
 
 
 def describe_trains(case: Case) -> str:

@@ -28,7 +28,7 @@ so truncation leaves out only the dynamic response of modes above
 f_N; N takes every mode with f_n ≤ :data:`MODE_BAND_FACTOR` × max(30 Hz, 1.5 f1, f3)
 (at least :data:`MIN_MODES`).
 
-Where the path applies (:func:`modal_problem` returns None): no track, every
+Where the path applies (:func:`solver.case.modal_path_problem` returns None): no track, every
 bridge a single simply supported span (decks in series without track are
 independent), a train of bare moving forces (no vehicle DOFs) at constant
 speed.  Chosen by ``analysis.solution``: ``finite_element`` (the default),
@@ -43,32 +43,12 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
-from solver.checks import filter_cutoff_hz, lowpass
+from solver.model import Model
+from solver.model.modes import filter_cutoff_hz, rayleigh_coefficients
 
 #: Modes kept: every f_n ≤ this factor × the deck-acceleration band max(30 Hz, 1.5 f1, f3).
 MODE_BAND_FACTOR = 4.0
 MIN_MODES = 3
-
-
-def modal_problem(case) -> str | None:
-    """Why the modal path cannot run ``case``, or None where it can."""
-    from solver.trains import train_layout
-
-    if case.track is not None:
-        return "the case has a track (the modal path takes wheels directly on the decks)"
-    if any(len(b.spans) != 1 for b in case.bridges):
-        return "a bridge is continuous over several spans (the modal path takes simply supported single spans)"
-    if any(car.has_dof for car in train_layout(case).cars):
-        return "the train has vehicles with suspensions (the modal path takes moving forces only)"
-    if case.analysis.acceleration != 0:
-        return "the train accelerates (the modal path takes a constant speed)"
-    return None
-
-
-def uses_modal(case) -> bool:
-    """Whether the case is solved by the modal path (``analysis.solution`` modal, or auto where it applies)."""
-    solution = getattr(case.analysis, "solution", "finite_element")
-    return solution == "modal" or (solution == "auto" and modal_problem(case) is None)
 
 
 def _step_coefficients(omega: float, zeta: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -85,12 +65,10 @@ def _step_coefficients(omega: float, zeta: float, dt: float) -> tuple[np.ndarray
 class SpanModes:
     """The modal data of one simply supported bridge of the model."""
 
-    def __init__(self, model, bridge: int):
-        from solver.modal import rayleigh_coefficients
-
+    def __init__(self, model: Model, bridge: int):
         case = model.case
         b = case.bridges[bridge]
-        self.start = case.bridge_start + sum(x.length for x in case.bridges[:bridge])
+        self.start = case.bridge_starts[bridge]
         self.L, self.EI, self.m = b.length, b.E * b.I, b.mass_per_length
         fe_omega = model.modes[bridge].omega
         band = filter_cutoff_hz(fe_omega / (2 * np.pi))
@@ -170,7 +148,7 @@ def _march_span(n_samples, dt, v, offset, load, start, L, EI, inv_mass, omega, z
             u_prev[n] = u[n]
 
 
-def modal_series(model, speed: float, dt: float, n_samples: int) -> dict[str, dict[str, np.ndarray]]:
+def modal_series(model: Model, speed: float, dt: float, n_samples: int) -> dict[str, dict[str, np.ndarray]]:
     """Per bridge monitor ``{"displacement", "moment", "acceleration"}`` at t_k = kΔt, k < ``n_samples``."""
     veh = model.vehicles
     order = np.argsort(-veh.offset, kind="stable")
@@ -191,37 +169,6 @@ def modal_series(model, speed: float, dt: float, n_samples: int) -> dict[str, di
     return out
 
 
-def modal_history(model, speed: float, grid):
-    """:func:`solver.sweep.solve_history` by the modal path: a :class:`solver.measure.Measurements`."""
-    from solver.measure import Measurements
-
-    time = np.arange(grid.n_total + 1) * grid.dt
-    wheel_x = speed * time[:, None] + model.vehicles.offset[None, :]
-    on = (wheel_x >= -1e-9) & (wheel_x <= model.case.model_length + 1e-9)
-    contact = np.where(on, model.vehicles.load[None, :], np.nan)
-    return Measurements(time, modal_series(model, speed, grid.dt, grid.n_total + 1), contact, wheel_x)
-
-
-def solve_speed_modal(model, speed: float, grid) -> dict:
-    """The per-speed result of :func:`solver.sweep.solve_speed` by the modal path (time grid ``grid``)."""
-    series = modal_series(model, speed, grid.dt, grid.n_total + 1)
-    monitors = {}
-    for p in model.monitors:
-        s = series[p.name]
-        cutoff = filter_cutoff_hz(model.modes[p.bridge].omega / (2 * np.pi))
-        monitors[p.name] = {
-            "displacement": {"max": float(s["displacement"].max()), "min": float(s["displacement"].min())},
-            "acceleration": {"max_abs": float(np.abs(s["acceleration"]).max()),
-                             "filtered_max_abs": float(np.abs(lowpass(s["acceleration"], grid.dt, cutoff)).max()),
-                             "filter_cutoff_hz": cutoff},
-            "moment": {"max": float(s["moment"].max()), "min": float(s["moment"].min())},
-        }
-    load = model.vehicles.load  # bare forces: every axle carries its load over the whole running surface
-    contact = {"max": float(load.max()), "min": float(load.min())}
-    return {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitors,
-            "contact": contact, "contact_track": dict(contact), "solution": "modal"}
-
-
 def influence_lines(L: float, EI: float, a: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Deflection [m/N] and bending moment [m] at x = a of a simply supported span under a unit force at ``x``
     (0 ≤ x ≤ L; zero off the span)."""
@@ -235,7 +182,7 @@ def influence_lines(L: float, EI: float, a: float, x: np.ndarray) -> tuple[np.nd
     return np.where(on, w, 0.0), np.where(on, M, 0.0)
 
 
-def static_reference_modal(model) -> dict:
+def static_reference_modal(model: Model) -> dict:
     """:func:`solver.sweep.static_reference` from the influence lines of the simply supported spans (exact, as
     the finite elements are at their nodes), on the same grid of train positions (Δx = l/10)."""
     dx = model.l / 10
@@ -246,7 +193,7 @@ def static_reference_modal(model) -> dict:
     for p in model.monitors:
         case = model.case
         b = case.bridges[p.bridge]
-        start = case.bridge_start + sum(x.length for x in case.bridges[:p.bridge])
+        start = case.bridge_starts[p.bridge]
         w = np.zeros(n_pos)
         M = np.zeros(n_pos)
         for o, P in zip(veh.offset, veh.load):

@@ -1,4 +1,4 @@
-"""Figures of a results document (DESIGN.md section 5): DMF and peak responses against speed.
+"""Figures of a results document: DMF and peak responses against speed.
 
 Object API only (``matplotlib.figure.Figure``, never pyplot), so the helpers
 are safe in a server process and need no ``plt.close``.  Every ``plot_*``
@@ -116,7 +116,7 @@ def plot_dmf(document: dict, monitor: str, quantity: str, ax: Axes | None = None
     Parameters
     ----------
     document : dict
-        A results document (DESIGN.md section 5).
+        A results document (:func:`solver.post.results.results_document`).
     monitor, quantity : str
         Monitor name and ``displacement`` or ``moment``.
     ax : matplotlib.axes.Axes, optional

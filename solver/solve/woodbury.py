@@ -1,4 +1,4 @@
-"""The production solution path: a constant factorisation plus a low-rank update per step.
+"""The Woodbury (fast) solution path: a constant factorisation plus a low-rank update per step.
 
 Of the effective matrix A(t) = K(t) + c0 M(t) + c1 C(t) of eq. (1) only
 the terms of the wheels change with time.  Split the DOFs into structure (s)
@@ -33,11 +33,12 @@ import scipy.linalg
 import scipy.sparse as sp
 from numba import njit
 
-from solver.integrators import StepRule, advance, history_vectors
-from solver.kinematics import Motion, wheel_shapes
-from solver.literal import initial_acceleration
 from solver.model import Model
-from solver.states import StateHistory, Irregularity, smooth
+from solver.model.irregularity import Irregularity, smooth
+from solver.model.kinematics import Motion, wheel_shapes
+from solver.solve.direct import initial_acceleration
+from solver.solve.integrators import StepRule, advance, history_vectors
+from solver.solve.states import StateHistory
 
 
 def banded_upper(A: sp.spmatrix) -> tuple[np.ndarray, int]:
@@ -326,7 +327,7 @@ def full_band(X: sp.spmatrix, u: int) -> np.ndarray:
     return B
 
 
-def march_production(model: Model, motion: Motion, rule: StepRule, n_steps: int,
+def march_woodbury(model: Model, motion: Motion, rule: StepRule, n_steps: int,
                      irregularity: Irregularity = smooth) -> StateHistory:
     """Integrate eq. (1) with the constant factorisation and a rank-W update per step."""
     f = SpeedFactors(model, rule)

@@ -48,12 +48,32 @@ Spectra (Ω_c, Ω_r in rad/m; A in m² rad/m):
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 import scipy.fft
 from scipy.interpolate import CubicSpline
 
-from solver.states import Irregularity, sinusoid, smooth
+
+#: r(x) → (r, r′, r″) at the given positions [m, -, 1/m]; downward positive (paper Sect. 2).
+Irregularity = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def smooth(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A smooth rail: r = r′ = r″ = 0."""
+    z = np.zeros(np.shape(x))
+    return z, z, z
+
+
+def sinusoid(amplitude: float, wavelength: float) -> Irregularity:
+    """r(x) = A sin(2πx/λ) [m]."""
+    k = 2 * np.pi / wavelength
+
+    def profile(x):
+        x = np.asarray(x, dtype=float)
+        return amplitude * np.sin(k * x), amplitude * k * np.cos(k * x), -amplitude * k * k * np.sin(k * x)
+
+    return profile
 
 #: German spectra: name → (A [m² rad/m], Ω_c [rad/m], Ω_r [rad/m]).
 GERMAN = {"german_low": (4.032e-7, 0.8246, 0.0206), "german_high": (1.080e-6, 0.8246, 0.0206)}

@@ -21,7 +21,7 @@ axle is at offset 0 and every other axle at a negative offset behind it.
 Static wheel load (eq. 28): P_h = (m_w + m_t/2 + m_c/2 · L2/(L1+L2)) g on the
 rear bogie's wheels, L1 in place of L2 on the front bogie's.
 
-A train may mix vehicles (a consist, :mod:`solver.trains`): every vehicle has
+A train may mix vehicles (a consist, :mod:`solver.model.trains`): every vehicle has
 its own 6 × 6 blocks and its own wheels, and ``wheel_block`` names, per wheel,
 the vehicle block it hangs from.  Vehicles with DOFs (full, half) have six
 each, numbered in running order; a moving-force vehicle, or the bare axle
@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.case import Case
-from solver.trains import CarSpec, train_layout
+from solver.model.trains import CarSpec, train_layout
 
 #: Standard gravity [m/s²].
 G = 9.81

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from solver.elements import hermite
+from solver.model.elements import hermite
 
 
 @dataclass(frozen=True)

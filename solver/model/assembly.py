@@ -13,7 +13,7 @@ coupling blocks K_rb = K_brᵀ of eq. 25).  The same records assemble the
 global K, C, M and recover the element end forces (bending moments).
 
 Vehicle DOFs (six per vehicle, eq. 3) follow, with the per-vehicle matrices
-M_vj, K_vj, C_vj of eqs. 9–11 (see :mod:`solver.vehicles`).  Wheels are
+M_vj, K_vj, C_vj of eqs. 9–11 (see :mod:`solver.model.vehicles`).  Wheels are
 described by per-wheel arrays (offset behind the leading axle, static load
 P_h, m_w, k_p, c_p, L_t and the bogie DOFs they hang from).
 """
@@ -26,13 +26,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from solver.case import Case, BridgeMonitor, RailMonitor, VehicleMonitor, elements_in, train_length
-from solver.elements import beam_stiffness, consistent_mass
-from solver.irregularity import build_irregularity
-from solver.modal import natural_frequencies, rayleigh_coefficients
-from solver.states import Irregularity, smooth
-from solver.trains import train_layout
-from solver.vehicles import VehicleSet, build_vehicles
+from solver.case import BridgeMonitor, Case, RailMonitor, VehicleMonitor, elements_in
+from solver.model.elements import beam_stiffness, consistent_mass
+from solver.model.irregularity import Irregularity, build_irregularity, smooth
+from solver.model.modes import natural_frequencies, rayleigh_coefficients
+from solver.model.trains import train_layout
+from solver.model.vehicles import VehicleSet, build_vehicles
 
 #: Number of natural frequencies reported per bridge.
 REPORTED_MODES = 8
@@ -227,7 +226,7 @@ def build_model(case: Case) -> Model:
         K_s=K_s, C_s=C_s, M_s=M_s, elements=elements,
         running_dofs=running_dofs, running_length=len(running) * l,
         vehicles=vehicles, modes=modes, monitors=[],
-        passage_length=case.model_length + train_length(case), warnings=warnings,
+        passage_length=case.model_length + case.consist().length, warnings=warnings,
         irregularity=build_irregularity(case.irregularity, case.model_length),
     )
     model.monitors = _monitor_points(model, index, n_left, bridge_first_el, n_bridge_el)
@@ -283,7 +282,7 @@ def _monitor_points(model: Model, index, n_left: int, bridge_first_el, n_bridge_
             beam, node = 0, elements_in(spec.x, l)
             bridge = None
         else:
-            bridge = spec.bridge if spec.bridge is not None else _bridge_at(case, spec.x)
+            bridge = case.locate(spec.x, spec.bridge).bridge
             beam, node = bridge + 1, elements_in(spec.x, l) - bridge_first_el[bridge]
         elems = by_beam[beam]
         sides = []
@@ -294,15 +293,6 @@ def _monitor_points(model: Model, index, n_left: int, bridge_first_el, n_bridge_
         points.append(MonitorPoint(spec.name, spec.on, x=spec.x, bridge=bridge,
                                    w_dof=index.get((beam, node, 0), -1), sides=sides))
     return points
-
-
-def _bridge_at(case: Case, x: float) -> int:
-    start = case.bridge_start
-    for i, b in enumerate(case.bridges):
-        if x <= start + b.length + 1e-9 * max(1.0, x):
-            return i
-        start += b.length
-    return len(case.bridges) - 1
 
 
 def default_monitors(case: Case) -> list:

@@ -1,4 +1,4 @@
-"""Natural frequencies and Rayleigh damping (paper, eq. 20).
+"""Natural frequencies, Rayleigh damping (paper, eq. 20) and the frequency band of deck accelerations.
 
 C₁ = α M + β K₁ with α = 2ζω₁ω₂/(ω₁ + ω₂), β = 2ζ/(ω₁ + ω₂), where ω₁, ω₂
 (rad/s) are the first two non-zero natural circular frequencies of the bare
@@ -48,3 +48,11 @@ def rayleigh_coefficients(zeta: float, omegas: np.ndarray) -> tuple[float, float
     w1 = positive[0]
     w2 = positive[1] if positive.size > 1 else positive[0]
     return 2 * zeta * w1 * w2 / (w1 + w2), 2 * zeta / (w1 + w2)
+
+
+def filter_cutoff_hz(frequencies_hz) -> float:
+    """f_c = max(30 Hz, 1.5 f1, f3) of a bridge with natural frequencies ``frequencies_hz`` [Hz]: the band of
+    deck accelerations (EN 1990 A2.4.4.2.1(4)P), the cut-off of their low-pass filter
+    (:func:`solver.post.signal.lowpass`) and the band the time step and the modal path must resolve."""
+    f = np.asarray(frequencies_hz, dtype=float)
+    return float(max(30.0, 1.5 * f[0], f[2] if f.size > 2 else f[-1]))

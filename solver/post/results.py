@@ -1,4 +1,4 @@
-"""The results document (DESIGN.md section 5) and its CSV form.
+"""The results document and its CSV form.
 
 Assembled from per-speed results (:func:`solver.sweep.solve_speed`) and the
 speed-independent summary (:func:`solver.sweep.case_summary`), so a service
@@ -17,8 +17,9 @@ import math
 from importlib.metadata import PackageNotFoundError, version
 
 from solver.case import Case
-from solver.checks import evaluate_checks, filter_record
 from solver.model import default_monitors
+from solver.post.checks import evaluate_checks
+from solver.post.signal import filter_record
 
 SCHEMA = "ttbi.results/1"
 UNITS = {"displacement": "m", "acceleration": "m/s^2", "moment": "N m"}

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from solver.kinematics import Motion, wheel_shapes_over_time
 from solver.model import Model, MonitorPoint
-from solver.states import Irregularity, smooth
+from solver.model.irregularity import Irregularity, smooth
+from solver.model.kinematics import Motion, wheel_shapes_over_time
 
 
 @dataclass

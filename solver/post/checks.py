@@ -24,92 +24,22 @@ speed v_d (EN 1991-2, 6.4.6.2(1)) and reports its limit, the value, the speed
   (very good 1.0, good 1.3, acceptable 2.0 m/s²).  Needs trains of real
   vehicles: not applicable to moving forces.
 
-The filter (:func:`lowpass`): a Butterworth low-pass of order
-:data:`FILTER_ORDER` run forward and backward (``scipy.signal.sosfiltfilt``):
-zero phase, gain |H(f)|² = 1/(1 + (f/f_c)^(2·order)), i.e. −6 dB at f_c.
+The deck accelerations arrive filtered (:mod:`solver.post.signal`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-#: Order of the Butterworth low-pass (applied twice, forward and backward).
-FILTER_ORDER = 4
+from solver.case import Case, train_cases
+from solver.model.trains import train_layout
+
 #: EN 1990 A2.4.4.2.1(4)P: maximum peak deck acceleration [m/s²] by track form.
 DECK_ACCELERATION_LIMIT = {"ballasted": 3.5, "direct_fastening": 5.0}
 #: EN 1990 A2.4.4.3.1, Table A2.9: vertical car-body acceleration b_v [m/s²] by level of comfort.
 COMFORT_LIMIT = {"very_good": 1.0, "good": 1.3, "acceptable": 2.0}
 #: EN 1991-2, 6.4.6.2(1): speeds up to this factor × the design (maximum line) speed.
 SPEED_FACTOR = 1.2
-
-
-def filter_cutoff_hz(frequencies_hz) -> float:
-    """f_c = max(30 Hz, 1.5 f1, f3) of a bridge with natural frequencies ``frequencies_hz`` [Hz]."""
-    f = np.asarray(frequencies_hz, dtype=float)
-    return float(max(30.0, 1.5 * f[0], f[2] if f.size > 2 else f[-1]))
-
-
-def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = FILTER_ORDER) -> np.ndarray:
-    """Zero-phase Butterworth low-pass of the series ``x`` sampled every ``dt`` [s] at ``cutoff_hz`` [Hz].
-
-    Where the cut-off is not below the Nyquist frequency 1/(2 dt) the series has nothing above it to
-    remove and is returned unchanged.
-
-    >>> t = np.arange(0, 1, 1e-3)
-    >>> y = lowpass(np.sin(2 * np.pi * 5 * t) + np.sin(2 * np.pi * 200 * t), 1e-3, 45.0)
-    >>> bool(np.abs(y - np.sin(2 * np.pi * 5 * t))[100:-100].max() < 1e-3)
-    True
-    """
-    import scipy.signal  # here, not at import: it costs 0.4 s of every process start
-
-    x = np.asarray(x, dtype=float)
-    if cutoff_hz >= 0.5 / dt or x.size < 2:
-        return x.copy()
-    wn = cutoff_hz * 2 * dt
-    sos = butterworth_sos(order, wn) if order % 2 == 0 else scipy.signal.butter(order, wn, output="sos")
-    padlen = min(3 * (2 * len(sos) + 1), x.size - 1)
-    return scipy.signal.sosfiltfilt(sos, x, padlen=padlen)
-
-
-def butterworth_sos(order: int, wn: float) -> np.ndarray:
-    """Second-order sections of the digital Butterworth low-pass of even ``order`` at ``wn`` (the cut-off over
-    the Nyquist frequency): ``scipy.signal.butter``'s poles and zeros (bilinear transform), one conjugate pole
-    pair and a double zero at z = −1 per section, the gain in the first (what ``butter(..., output="sos")``
-    gives, without its slower general pairing)."""
-    import scipy.signal
-
-    z, p, k = scipy.signal.butter(order, wn, btype="low", output="zpk")
-    upper = np.sort_complex(p[p.imag > 0])
-    sos = np.zeros((upper.size, 6))
-    sos[:, :3] = [1.0, 2.0, 1.0]
-    sos[:, 3], sos[:, 4], sos[:, 5] = 1.0, -2 * upper.real, np.abs(upper) ** 2
-    sos[0, :3] *= k
-    return sos
-
-
-def filter_record(bridge_modes: list[dict]) -> dict:
-    """What the results say about the deck-acceleration filter."""
-    return {"type": "butterworth_lowpass", "order": FILTER_ORDER, "zero_phase": True,
-            "implementation": "scipy.signal.sosfiltfilt (forward and backward: -6 dB at the cut-off)",
-            "cutoff_rule": "max(30 Hz, 1.5 f1, f3) of the monitor's bridge (EN 1990 A2.4.4.2.1(4)P)",
-            "cutoff_hz": [filter_cutoff_hz(m["frequency_hz"]) for m in bridge_modes]}
-
-
-# --- the checks ----------------------------------------------------------------
-
-def monitor_span(case, x: float, bridge: int | None) -> float:
-    """Length [m] of the span of bridge ``bridge`` (or the bridge at ``x``) that contains ``x``."""
-    start = case.bridge_start
-    for i, b in enumerate(case.bridges):
-        if (bridge is None and x <= start + b.length + 1e-9 * max(1.0, x)) or bridge == i:
-            at = start
-            for span in b.spans:
-                if x <= at + span + 1e-9 * max(1.0, x):
-                    return float(span)
-                at += span
-            return float(b.spans[-1])
-        start += b.length
-    return float(case.bridges[-1].spans[-1])
 
 
 def _governing(rows: list[tuple[float, float, str, int]]):
@@ -136,7 +66,7 @@ def _item(check_id: str, clause: str, quantity: str, unit: str, limit: float | N
     return out
 
 
-def evaluate_checks(case, document: dict) -> dict:
+def evaluate_checks(case: Case, document: dict) -> dict:
     """The ``checks`` block of the results document ``document`` of ``case`` (whose ``checks`` is set).
 
     Per-speed values are read from the document's monitor blocks (of the envelope where the case runs
@@ -175,18 +105,18 @@ def evaluate_checks(case, document: dict) -> dict:
     # deck deflection against L/ratio of the monitor's span
     rows = []
     for name, e in bridge.items():
-        span = monitor_span(case, e["x"], e.get("bridge"))
+        span = case.locate(e["x"], e.get("bridge")).span_length
         limit = span / spec.deflection_span_ratio
         d = e["displacement"]
         rows += [(max(d["max"][i], -d["min"][i]) / limit, max(d["max"][i], -d["min"][i]), name, i) for i in use]
     best = _governing(rows)
-    limit = None if best is None else monitor_span(case, bridge[best[2]]["x"], bridge[best[2]].get("bridge")) \
+    limit = None if best is None else case.locate(bridge[best[2]]["x"], bridge[best[2]].get("bridge")).span_length \
         / spec.deflection_span_ratio
     d_trains = trains_of(bridge[best[2]], "displacement", "max") if best else None
     items.append(_item("deck_deflection", "EN 1990 A2.4.4.2.3(1)", f"peak vertical deck deflection, limit "
                        f"L/{spec.deflection_span_ratio:g} of the monitor's span", "m", limit, best, speeds, d_trains,
-                       **({} if best is None else {"span": monitor_span(case, bridge[best[2]]["x"],
-                                                                       bridge[best[2]].get("bridge"))})))
+                       **({} if best is None else {"span": case.locate(bridge[best[2]]["x"],
+                                                                        bridge[best[2]].get("bridge")).span_length})))
 
     # dynamic enhancement φ'_dyn = max(y_dyn / y_stat) − 1
     for quantity in ("displacement", "moment"):
@@ -209,10 +139,7 @@ def evaluate_checks(case, document: dict) -> dict:
         rows += [(e["acceleration"]["max_abs"][i],) * 2 + (name, i) for i in use]
     best = _governing(rows)
     if best is None:
-        from solver.trains import train_layout
-
-        subs = [case.model_copy(update={"train": t, "trains": None}) for t in case.trains] if case.trains else [case]
-        if not any(car.has_dof for sub in subs for car in train_layout(sub).cars):
+        if not any(car.has_dof for _, sub in train_cases(case) for car in train_layout(sub).cars):
             reason = ("the train is moving forces, which have no car body: the comfort check needs trains of real "
                       "vehicles (full or half model)")
         else:
