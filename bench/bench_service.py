@@ -96,7 +96,7 @@ def service_sweeps(workers: int, tmp: Path, redis_url: str, runs: int = 2) -> tu
         times, job_id = [], None
         for _ in range(runs):
             job_id = client.post("/v1/jobs", json={"case": case}).json()["id"]
-            job = wait(lambda: (j := client.get(f"/v1/jobs/{job_id}").json())["status"] in
+            job = wait(lambda job_id=job_id: (j := client.get(f"/v1/jobs/{job_id}").json())["status"] in
                        ("succeeded", "failed", "cancelled") and j, 900, "the sweep")
             assert job["status"] == "succeeded", job
             times.append(seconds(job["created_at"], job["finished_at"]))
@@ -109,13 +109,14 @@ def service_sweeps(workers: int, tmp: Path, redis_url: str, runs: int = 2) -> tu
 
 def cli_sweep(workers: int, tmp: Path) -> tuple[float, float]:
     """(run_sweep inside its process, the whole ``ttbi sweep`` process) wall seconds."""
-    code = ("import time, solver; c = solver.load_case(%r); t = time.perf_counter(); "
-            "solver.run_sweep(c, workers=%d); print(time.perf_counter() - t)") % (str(CASE), workers)
+    code = (f"import time, solver; c = solver.load_case({str(CASE)!r}); t = time.perf_counter(); "
+            f"solver.run_sweep(c, workers={workers}); print(time.perf_counter() - t)")
     inner = float(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
                                  env={**os.environ, "OMP_NUM_THREADS": "1"}).stdout.split()[-1])
     t = time.perf_counter()
     subprocess.run([sys.executable, "-m", "ttbi", "sweep", str(CASE), "--out", str(tmp / f"cli-{workers}"),
-                    "--workers", str(workers)], check=True, capture_output=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+                    "--workers", str(workers)], check=True, capture_output=True,
+                   env={**os.environ, "OMP_NUM_THREADS": "1"})
     return inner, time.perf_counter() - t
 
 
@@ -156,7 +157,8 @@ def markdown(report: dict) -> str:
              f"`python bench/bench_service.py` on {report['machine']}, {report['date']} (a shared machine: "
              "compare the figures of one run with each other). Example 1, `lou2007-ex1-full.json`: 96 speeds × "
              "2000 steps, 332 DOF, blocks of 8 speeds, SQLite store, Redis on loopback.", "",
-             "| worker processes | service, cold [s] | service, warm [s] | CLI `run_sweep` [s] | whole `ttbi sweep` [s] "
+             "| worker processes | service, cold [s] | service, warm [s] | CLI `run_sweep` [s] "
+             "| whole `ttbi sweep` [s] "
              "| overhead cold | overhead warm |",
              "|---|---|---|---|---|---|---|"]
     for row in report["sweeps"]:
@@ -166,7 +168,8 @@ def markdown(report: dict) -> str:
     r = report["results_get"]
     lines += ["", "Service time is the job's stored `finished_at − created_at`; cold is the first job after "
               "the worker started (each pool process loads the compiled kernels and builds the model once), "
-              "warm the second; overhead = service / CLI `run_sweep` − 1. The CLI time is `solver.run_sweep(case, workers=N)` inside its process "
+              "warm the second; overhead = service / CLI `run_sweep` − 1. The CLI time is "
+              "`solver.run_sweep(case, workers=N)` inside its process "
               "(process pool, model, static reference, all speeds); the whole `ttbi sweep` adds the "
               "interpreter, imports and writing the files.", "",
               f"`GET /v1/jobs/{{id}}/results` of the finished job (a {report['document_bytes'] // 1024} KiB "

@@ -30,9 +30,9 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from solver import build_model, parse_case  # noqa: E402
-from solver.solve.integrators import StepRule  # noqa: E402
 from solver.model.kinematics import Motion  # noqa: E402
 from solver.solve.direct import march_direct  # noqa: E402
+from solver.solve.integrators import StepRule  # noqa: E402
 from solver.solve.woodbury import march_woodbury  # noqa: E402
 from solver.sweep import time_grid  # noqa: E402
 

@@ -29,7 +29,8 @@ from solver import build_model, load_case, run_sweep, solve_history  # noqa: E40
 
 CASES_DIR = ROOT / "examples" / "cases"
 #: Markers of the generated tables in docs/paper-examples.md.
-BEGIN, END = "<!-- tables from scripts/paper_examples.py: begin -->", "<!-- tables from scripts/paper_examples.py: end -->"
+BEGIN = "<!-- tables from scripts/paper_examples.py: begin -->"
+END = "<!-- tables from scripts/paper_examples.py: end -->"
 
 #: Short key → case file stem.
 CASES = {
@@ -149,7 +150,8 @@ def verification_findings(document: dict) -> str:
     lines += ["", f"Static reference: displacement {static['displacement']['static_max']:.5g} m, moment "
               f"{static['moment']['static_max']:.5g} N m; ω1 = {document['bridge_modes'][0]['omega'][0]:.4f} rad/s.",
               "v_res = 95.82/n: " + ", ".join(f"{V_RES / n:.2f}" for n in range(1, 6))
-              + " m/s; v_can = 260.96/(2n̄−1): " + ", ".join(f"{V_CAN / (2 * n - 1):.2f}" for n in range(1, 8)) + " m/s."]
+              + " m/s; v_can = 260.96/(2n̄−1): " + ", ".join(f"{V_CAN / (2 * n - 1):.2f}" for n in range(1, 8))
+              + " m/s."]
     return "\n".join(lines)
 
 
@@ -268,9 +270,11 @@ def findings(documents: dict) -> str:
             continue
         force = np.array([np.nan if v is None else v for v in doc["contact"]["min_force"]], float)
         lifted = [s for s, f in zip(doc["speeds"], force) if f < 0]
-        contact.append(f"| {key} | {np.nanmin(force):.4g} | " + (f"{len(lifted)}: {lifted[0]:g}–{lifted[-1]:g}" if lifted else "0") + " |")
+        where = f"{len(lifted)}: {lifted[0]:g}–{lifted[-1]:g}" if lifted else "0"
+        contact.append(f"| {key} | {np.nanmin(force):.4g} | {where} |")
     parts.append("\n".join(["", "### Smallest wheel–rail contact force", "",
-                            "| case | min over the sweep [N] | speeds with a negative force |", "|---|---|---|"] + contact))
+                            "| case | min over the sweep [N] | speeds with a negative force |", "|---|---|---|"]
+                           + contact))
     return "\n".join(parts) + "\n"
 
 

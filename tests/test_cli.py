@@ -11,7 +11,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-
 from conftest import CASES, ROOT, case_dict
 
 VERIFICATION = CASES / "lou2007-verification.json"

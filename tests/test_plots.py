@@ -155,7 +155,8 @@ def test_figure_names_and_written_files(tmp_path):
             assert path.read_bytes()[:4] == b"\x89PNG"
         else:
             ET.parse(path)
-    assert "contact force [N]" in "".join(ET.fromstring(plots.render_figure(doc, "contact-force-peak", "svg")).itertext())
+    svg = plots.render_figure(doc, "contact-force-peak", "svg")
+    assert "contact force [N]" in "".join(ET.fromstring(svg).itertext())
 
 
 def test_no_pyplot_is_imported():

@@ -24,8 +24,9 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, NamedTuple, Sequence
+from typing import NamedTuple
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -95,8 +96,8 @@ def parse_speeds(text: str) -> tuple[float, float, float]:
 
 def case_line(case) -> str:
     """One line describing a valid case."""
-    from solver.post.envelope import describe_trains
     from solver.model.trains import describe_train
+    from solver.post.envelope import describe_trains
 
     s = case.analysis.speeds
     spans = " + ".join("/".join(f"{x:g}" for x in b.spans) for b in case.bridges)
@@ -192,7 +193,8 @@ def summary_lines(document: dict) -> list[str]:
                 continue
             i = max(range(len(block["max"])), key=lambda k: block["max"][k])
             lines.append(f"envelope of {len(document['envelope']['trains'])} trains, {name}: peak deflection "
-                         f"{block['max'][i]:.4g} m at {document['speeds'][i]:g} m/s ({block['governing_train']['max'][i]})")
+                         f"{block['max'][i]:.4g} m at {document['speeds'][i]:g} m/s "
+                         f"({block['governing_train']['max'][i]})")
     if "checks" in document:
         lines += [f"check {line}" for line in check_lines(document["checks"])]
     return lines

@@ -15,8 +15,24 @@ from solver.case.base import DIVISION_RTOL
 from solver.case.consist import Consist
 from solver.case.library import HSLM_A, LIBRARY
 from solver.case.schema import (
-    AnyTrain, BridgeMonitor, Case, CaseError, Checks, Location, Newmark, RailMonitor, SpeedRange, VehicleMonitor,
-    WilsonTheta, describe_errors, elements_in, json_path, load_case, modal_path_problem, parse_case, train_cases,
+    AnyTrain,
+    BridgeMonitor,
+    Case,
+    CaseError,
+    Checks,
+    Location,
+    Newmark,
+    RailMonitor,
+    SpeedRange,
+    VehicleMonitor,
+    WilsonTheta,
+    describe_errors,
+    elements_in,
+    json_path,
+    load_case,
+    modal_path_problem,
+    parse_case,
+    train_cases,
     uses_modal,
 )
 from solver.case.vehicle import Vehicle
@@ -24,5 +40,6 @@ from solver.case.vehicle import Vehicle
 __all__ = [
     "DIVISION_RTOL", "HSLM_A", "LIBRARY", "AnyTrain", "BridgeMonitor", "Case", "CaseError", "Checks", "Consist",
     "Location", "Newmark", "RailMonitor", "SpeedRange", "Vehicle", "VehicleMonitor", "WilsonTheta",
-    "describe_errors", "elements_in", "json_path", "load_case", "modal_path_problem", "parse_case", "train_cases", "uses_modal",
+    "describe_errors", "elements_in", "json_path", "load_case", "modal_path_problem", "parse_case", "train_cases",
+    "uses_modal",
 ]

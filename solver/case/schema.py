@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
-from typing import Annotated, Any, ClassVar, Literal, Union
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 
@@ -23,6 +23,7 @@ from solver.case.base import DIVISION_RTOL, DampingRatio, Strict, detail, fail, 
 from solver.case.consist import Consist, consist_of
 from solver.case.library import HSLM_A, LIBRARY
 from solver.case.vehicle import FullVehicle, HalfVehicle, MovingForceVehicle, Vehicle
+
 
 class Train(Strict):
     """The paper's train: ``n_vehicles`` copies of the case's ``vehicle``."""
@@ -73,7 +74,7 @@ class ConsistMovingForce(MovingForceVehicle, _InConsist):
     pass
 
 
-ConsistVehicle = Annotated[Union[ConsistFull, ConsistHalf, ConsistMovingForce], Field(discriminator="model")]
+ConsistVehicle = Annotated[ConsistFull | ConsistHalf | ConsistMovingForce, Field(discriminator="model")]
 
 
 class ConsistTrain(Strict):
@@ -95,10 +96,12 @@ class ConsistTrain(Strict):
             if nxt is None:
                 continue
             if v.Ld is None:
-                problems.append((("vehicles", k, v.model, "Ld"), None, "a vehicle followed by another needs Ld, the distance "
+                problems.append((("vehicles", k, v.model, "Ld"), None, "a vehicle followed by another needs Ld, the "
+                                 "distance "
                                  "from its rear bogie centre to the next vehicle's front bogie centre [m]"))
             elif v.Ld <= v.geometry.Lt + nxt.geometry.Lt:
-                problems.append((("vehicles", k, v.model, "Ld"), v.Ld, f"Ld = {v.Ld} m puts this vehicle's rear axle behind "
+                problems.append((("vehicles", k, v.model, "Ld"), v.Ld, f"Ld = {v.Ld} m puts this vehicle's rear axle "
+                                 "behind "
                                  f"the next vehicle's front axle: it must exceed the two half axle bases "
                                  f"{v.geometry.Lt} + {nxt.geometry.Lt} m"))
         if sum(v.count for v in self.vehicles) > 200:
@@ -116,8 +119,8 @@ def _train_form(value: Any) -> str | None:
 
 
 AnyTrain = Annotated[
-    Union[Annotated[Train, Tag("uniform")], Annotated[LibraryTrain, Tag("library")],
-          Annotated[ConsistTrain, Tag("consist")]],
+    Annotated[Train, Tag("uniform")] | Annotated[LibraryTrain, Tag("library")]
+    | Annotated[ConsistTrain, Tag("consist")],
     Discriminator(_train_form, custom_error_type="train_form",
                   custom_error_message="a train is {n_vehicles, Ld}, {library} or {vehicles: [...]}"),
 ]
@@ -216,7 +219,7 @@ class Newmark(Strict):
     gamma: float = Field(default=0.5, ge=0.5, le=1.5, description="Newmark γ [-]")
 
 
-Integrator = Annotated[Union[WilsonTheta, Newmark], Field(discriminator="method")]
+Integrator = Annotated[WilsonTheta | Newmark, Field(discriminator="method")]
 
 
 class Analysis(Strict):
@@ -291,7 +294,7 @@ class SinusoidIrregularity(Strict):
     ramp: float = _RAMP
 
 
-IrregularitySpec = Annotated[Union[ProfileIrregularity, PsdIrregularity, SinusoidIrregularity],
+IrregularitySpec = Annotated[ProfileIrregularity | PsdIrregularity | SinusoidIrregularity,
                              Field(discriminator="kind")]
 
 
@@ -315,7 +318,7 @@ class VehicleMonitor(Strict):
     point: Literal["cg", "rear_bogie", "front_bogie"]
 
 
-Monitor = Annotated[Union[BridgeMonitor, RailMonitor, VehicleMonitor], Field(discriminator="on")]
+Monitor = Annotated[BridgeMonitor | RailMonitor | VehicleMonitor, Field(discriminator="on")]
 
 
 class Checks(Strict):
@@ -513,7 +516,8 @@ def _division_problems(case: Case):
     for i, bridge in enumerate(case.bridges):
         for j, span in enumerate(bridge.spans):
             if not elements_in(span, l):
-                yield ("bridges", i, "spans", j), span, f"the element length {l} m does not divide this span of {span} m"
+                yield ("bridges", i, "spans", j), span, (f"the element length {l} m does not divide this span "
+                                                         f"of {span} m")
     if case.track:
         for side in ("left_approach", "right_approach"):
             length = getattr(case.track, side)
@@ -539,13 +543,15 @@ def _monitor_problems(case: Case):
         if monitor.on == "vehicle":
             continue
         if not _on_node(monitor.x, l):
-            yield loc + ("x",), monitor.x, f"x = {monitor.x} m is not a mesh node (a multiple of the element length {l} m)"
+            yield loc + ("x",), monitor.x, (f"x = {monitor.x} m is not a mesh node (a multiple of the element "
+                                            f"length {l} m)")
             continue
         if monitor.on == "rail":
             if case.track is None:
                 yield loc + ("on",), monitor.on, "this case has no track, so there is no rail to monitor"
             elif monitor.x > case.model_length * (1 + DIVISION_RTOL):
-                yield loc + ("x",), monitor.x, f"x = {monitor.x} m is beyond the end of the track at {case.model_length} m"
+                yield loc + ("x",), monitor.x, (f"x = {monitor.x} m is beyond the end of the track at "
+                                                f"{case.model_length} m")
             continue
         yield from _bridge_monitor_problems(case, monitor, loc)
 
@@ -559,7 +565,8 @@ def _vehicle_monitor_problems(case: Case, consist: Consist):
             continue
         loc = ("monitors", k)
         if not any(m != "moving_force" for m in models):
-            yield loc + ("on",), monitor.on, "moving forces have no car body: vehicle monitors need the full or half model"
+            yield loc + ("on",), monitor.on, ("moving forces have no car body: vehicle monitors need the full or "
+                                              "half model")
         elif not -n <= monitor.vehicle < n:
             yield loc + ("vehicle",), monitor.vehicle, f"the train has {n} vehicles: use 0..{n - 1} or -{n}..-1"
         elif models[monitor.vehicle] == "moving_force":
@@ -571,7 +578,8 @@ def _bridge_monitor_problems(case: Case, monitor: BridgeMonitor, loc: tuple):
     start, end = case.bridge_start, case.bridge_start + case.bridges_length
     tol = DIVISION_RTOL * max(1.0, end)
     if not start - tol <= monitor.x <= end + tol:
-        yield loc + ("x",), monitor.x, f"x = {monitor.x} m is not on a bridge (the bridges run from {start} m to {end} m)"
+        yield loc + ("x",), monitor.x, (f"x = {monitor.x} m is not on a bridge (the bridges run from {start} m "
+                                        f"to {end} m)")
         return
     starts = case.bridge_starts
     if monitor.bridge is not None:
@@ -715,9 +723,11 @@ def parse_case(data: Any) -> Case:
             try:
                 data = json.loads(data)
             except json.JSONDecodeError as exc:
-                raise CaseError([{"loc": [], "path": "$", "msg": f"malformed JSON: {exc.msg} at line {exc.lineno} column {exc.colno}"}]) from None
+                raise CaseError([{"loc": [], "path": "$", "msg": f"malformed JSON: {exc.msg} at line {exc.lineno} "
+                                                                 f"column {exc.colno}"}]) from None
             except UnicodeDecodeError as exc:  # bytes that are not UTF-8 (or UTF-16/32) text
-                raise CaseError([{"loc": [], "path": "$", "msg": f"malformed JSON: the text is not UTF-8 ({exc.reason} at byte {exc.start})"}]) from None
+                raise CaseError([{"loc": [], "path": "$", "msg": f"malformed JSON: the text is not UTF-8 "
+                                                                 f"({exc.reason} at byte {exc.start})"}]) from None
         return Case.model_validate(data)
     except ValidationError as exc:
         raise CaseError(describe_errors(exc)) from None

@@ -5,7 +5,7 @@ Units: SI (m, kg, s, N).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
@@ -83,5 +83,5 @@ class MovingForceVehicle(_VehicleBase):
     secondary: Suspension | None = None
 
 
-Vehicle = Annotated[Union[FullVehicle, HalfVehicle, MovingForceVehicle], Field(discriminator="model")]
+Vehicle = Annotated[FullVehicle | HalfVehicle | MovingForceVehicle, Field(discriminator="model")]
 

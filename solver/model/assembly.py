@@ -78,7 +78,7 @@ class Model:
     running_length: float  # m
     vehicles: VehicleSet
     modes: list[BridgeModes]
-    monitors: list["MonitorPoint"]
+    monitors: list[MonitorPoint]
     passage_length: float  # m: leading axle from x = 0 until the trailing axle leaves
     warnings: list[str] = field(default_factory=list)
     irregularity: Irregularity = smooth  # r(x) of the running surface (the case's ``irregularity``)
@@ -252,7 +252,9 @@ def _assemble(elements: list[BeamElement], n: int, kind: str) -> sp.csr_matrix:
         for col_dofs, block in blocks:
             r, c = np.meshgrid(el.own, col_dofs, indexing="ij")
             keep = (r >= 0) & (c >= 0)
-            rows.append(r[keep]); cols.append(c[keep]); vals.append(block[keep])
+            rows.append(r[keep])
+            cols.append(c[keep])
+            vals.append(block[keep])
     return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
 
 

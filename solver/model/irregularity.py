@@ -48,12 +48,11 @@ Spectra (Ω_c, Ω_r in rad/m; A in m² rad/m):
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import scipy.fft
 from scipy.interpolate import CubicSpline
-
 
 #: r(x) → (r, r′, r″) at the given positions [m, -, 1/m]; downward positive (paper Sect. 2).
 Irregularity = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]

@@ -88,7 +88,8 @@ class VehicleSet:
             w[base] = 1.0
             w[base + 1] = {"cg": 0.0, "rear_bogie": -L1, "front_bogie": L2}[point]
         else:  # half: y_c1 at base, y_c2 at base + 3
-            rear, front = {"cg": (L2 / (L1 + L2), L1 / (L1 + L2)), "rear_bogie": (1.0, 0.0), "front_bogie": (0.0, 1.0)}[point]
+            rear, front = {"cg": (L2 / (L1 + L2), L1 / (L1 + L2)), "rear_bogie": (1.0, 0.0),
+                           "front_bogie": (0.0, 1.0)}[point]
             w[base], w[base + 3] = rear, front
         return w
 

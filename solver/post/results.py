@@ -111,7 +111,8 @@ def grouped_warnings(per_speed: list[dict]) -> list[str]:
             by_code.setdefault(w["code"], (w["text"], []))[1].append(r["speed"])
     lines = []
     for text, speeds in by_code.values():
-        where = f"{speeds[0]:g} m/s" if len(speeds) == 1 else f"{len(speeds)} speeds from {speeds[0]:g} to {speeds[-1]:g} m/s"
+        where = (f"{speeds[0]:g} m/s" if len(speeds) == 1
+                 else f"{len(speeds)} speeds from {speeds[0]:g} to {speeds[-1]:g} m/s")
         lines.append(f"{text} (at {where})")
     return lines
 

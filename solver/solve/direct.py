@@ -39,7 +39,8 @@ def assemble_system(model: Model, x_lead: float, speed: float, accel: float, irr
     def add(kind, rows, cols, block):
         rr, cc = np.meshgrid(rows, cols, indexing="ij")
         keep = (rr >= 0) & (cc >= 0)
-        trip[kind][0].append(rr[keep]); trip[kind][1].append(cc[keep]); trip[kind][2].append(np.asarray(block)[keep])
+        for column, values in zip(trip[kind], (rr[keep], cc[keep], np.asarray(block)[keep])):
+            column.append(values)
 
     n_s = model.n_structure
     for h in np.flatnonzero(element >= 0):
@@ -48,7 +49,8 @@ def assemble_system(model: Model, x_lead: float, speed: float, accel: float, irr
         mw, kp, cp, P = veh.m_w[h], veh.k_p[h], veh.c_p[h], veh.load[h]
         add("M", d, d, mw * np.outer(N, N))
         add("C", d, d, cp * np.outer(N, N) + 2 * mw * speed * np.outer(N, N1))
-        add("K", d, d, kp * np.outer(N, N) + (cp * speed + mw * accel) * np.outer(N, N1) + mw * speed**2 * np.outer(N, N2))
+        add("K", d, d, kp * np.outer(N, N) + (cp * speed + mw * accel) * np.outer(N, N1)
+            + mw * speed**2 * np.outer(N, N2))
         F[d[d >= 0]] += (P - kp * r[h] - (cp * speed + mw * accel) * r1[h] - mw * speed**2 * r2[h]) * N[d >= 0]
         if veh.bogie_y[h] < 0:
             continue

@@ -158,7 +158,7 @@ def modal_series(model: Model, speed: float, dt: float, n_samples: int) -> dict[
         points = [p for p in model.monitors if p.on == "bridge" and p.bridge == bridge]
         if not points:
             continue
-        span = model.cached(f"modal_span_{bridge}", lambda: SpanModes(model, bridge))
+        span = model.cached(f"modal_span_{bridge}", lambda bridge=bridge: SpanModes(model, bridge))
         Phi, ca, cb = span.coefficients(dt)
         a_mon = np.array([p.x - span.start for p in points])
         disp, moment, accel = (np.zeros((n_samples, len(points))) for _ in range(3))

@@ -102,16 +102,19 @@ class Train:
 
     def body(self, mass: float, inertia: float | None = None) -> tuple[int, int | None]:
         """A rigid body: its heave DOF and (with a pitch inertia) its pitch DOF."""
-        self.masses.append(mass); self.gravity.append(mass * G)
+        self.masses.append(mass)
+        self.gravity.append(mass * G)
         heave = len(self.masses) - 1
         if inertia is None:
             return heave, None
-        self.masses.append(inertia); self.gravity.append(0.0)
+        self.masses.append(inertia)
+        self.gravity.append(0.0)
         return heave, len(self.masses) - 1
 
     def wheel(self, offset: float, mass: float) -> str:
         """A wheel at ``offset`` [m] (≤ 0) behind the leading axle; returns its key for :meth:`link`."""
-        self.wheel_x.append(offset); self.wheel_m.append(mass)
+        self.wheel_x.append(offset)
+        self.wheel_m.append(mass)
         return f"w{len(self.wheel_x) - 1}"
 
     def link(self, k: float, c: float, top: dict, bottom: dict) -> None:
@@ -123,7 +126,7 @@ class Train:
                 b[key] = b.get(key, 0.0) + sign * weight
         self.springs.append((k, c, b))
 
-    def finish(self) -> "TrainMatrices":
+    def finish(self) -> TrainMatrices:
         nz, W = len(self.masses), len(self.wheel_x)
         K, C = np.zeros((nz + W, nz + W)), np.zeros((nz + W, nz + W))
         for k, c, b in self.springs:
@@ -211,14 +214,11 @@ def sprung_mass(masses: list[float], springs: list[tuple[float, float]], wheel_m
     ``wheel_mass`` at ``offset``.  One mass and one spring is the classical sprung mass; two (body over
     bogie) is a quarter/half vehicle reduced to one contact point."""
     train = Train()
-    above = None
-    for mass, (k, c) in zip(masses, springs):
-        y, _ = train.body(mass)
-        if above is not None:
-            train.link(*spring, top={above: 1.0}, bottom={y: 1.0})
-        above, spring = y, (k, c)
+    bodies = [train.body(mass)[0] for mass in masses]
+    for upper, lower, spring in zip(bodies, bodies[1:], springs):
+        train.link(*spring, top={upper: 1.0}, bottom={lower: 1.0})
     w = train.wheel(offset, wheel_mass)
-    train.link(*spring, top={above: 1.0}, bottom={w: 1.0})
+    train.link(*springs[len(bodies) - 1], top={bodies[-1]: 1.0}, bottom={w: 1.0})
     return train.finish()
 
 
@@ -234,6 +234,11 @@ class Crossing:
     z: np.ndarray | None
 
 
+def dot(X: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Per speed s and wheel w: Σ_n X[s, w, n] y[s, n]."""
+    return np.einsum("swn,sn->sw", X, y)
+
+
 def cross(beam: SimpleBeam, train: TrainMatrices, speeds: np.ndarray, n_steps: int,
           keep_states: bool = False) -> Crossing:
     """Integrate the crossing at every speed [m/s] with ``n_steps`` equal Newmark steps over the passage
@@ -246,7 +251,7 @@ def cross(beam: SimpleBeam, train: TrainMatrices, speeds: np.ndarray, n_steps: i
     A_qz = Φᵀ B_wz, A_zq = B_zw Φ + (Δt²/4) v C_zw Φ′, B = Δt/2 C + Δt²/4 K.
     """
     v = np.asarray(speeds, dtype=float)
-    S, N, nz, W = v.size, beam.n_modes, train.nz, train.offset.size
+    S, N, nz = v.size, beam.n_modes, train.nz
     kn = beam.wavenumber
     Mb = np.full(N, beam.m * beam.L / 2)
     Kb = Mb * beam.omega**2
@@ -279,14 +284,16 @@ def cross(beam: SimpleBeam, train: TrainMatrices, speeds: np.ndarray, n_steps: i
     q_hist = np.zeros((S, n_steps + 1, N)) if keep_states else None
     z_hist = np.zeros((S, n_steps + 1, nz)) if keep_states else None
     h, h2 = dt[:, None], dt[:, None] ** 2
-    dot = lambda X, y: np.einsum("swn,sn->sw", X, y)
     # e^{i kn x} of every wheel and mode, advanced by the constant rotation e^{i kn v Δt} per step
     # (recomputed directly every 100 steps, so round-off cannot build up)
     turn = np.exp(1j * kn[None, None, :] * (v * dt)[:, None, None])  # (S, 1, N)
     for k in range(1, n_steps + 1):
         x = v[:, None] * (k * dt)[:, None] + train.offset[None, :]  # (S, W)
         on = ((x >= 0) & (x <= beam.L)).astype(float)[:, :, None]
-        rot = np.exp(1j * x[:, :, None] * kn) if k % 100 == 1 else rot * turn
+        if k % 100 == 1:
+            rot = np.exp(1j * x[:, :, None] * kn)
+        else:
+            rot = rot * turn
         Phi = on * rot.imag  # (S, W, N): sin(kn x)
         dPhi = on * rot.real * kn  # kn cos(kn x)
         ddPhi = -kn**2 * Phi

@@ -1,6 +1,5 @@
 """Code checks (solver.post.checks): the deck-acceleration filter, limits, governing speed, pass/fail."""
 
-import copy
 import json
 from pathlib import Path
 
@@ -91,10 +90,12 @@ def test_checks_govern_at_the_arg_max_within_1_2_design_speed(checked):
     assert phi["value"] == pytest.approx(dmf[inside].max() - 1) and phi["speed"] == speeds[inside][dmf[inside].argmax()]
     assert phi["status"] == "reported" and phi["passed"] is None
     defl = items["deck_deflection"]
-    assert defl["limit"] == pytest.approx(32.0 / 600) and defl["value"] == max(np.array(e["displacement"]["max"])[inside])
+    assert defl["limit"] == pytest.approx(32.0 / 600)
+    assert defl["value"] == max(np.array(e["displacement"]["max"])[inside])
     assert items["car_body_acceleration"]["status"] == "not_applicable"  # no vehicle monitor in this case
     assert "vehicle monitor" in items["car_body_acceleration"]["reason"]
-    assert checks["passed"] is True and all(it["status"] in ("pass", "reported", "not_applicable") for it in items.values())
+    assert checks["passed"] is True
+    assert all(it["status"] in ("pass", "reported", "not_applicable") for it in items.values())
 
 
 def test_a_check_fails_when_its_limit_is_below_the_value(checked):
@@ -114,7 +115,8 @@ def test_a_check_fails_when_its_limit_is_below_the_value(checked):
     direct = parse_case(_verification({"design_speed": 70.0, "track": "direct_fastening"}))
     assert evaluate_checks(direct, doc)["items"][0]["limit"] == 5.0
     lines = summary_lines(evaluate_checks(tight, doc))
-    assert len(lines) == 5 and lines[0].startswith("deck_acceleration:") and lines[0].endswith("fail [EN 1990 A2.4.4.2.1(4)P]")
+    assert len(lines) == 5 and lines[0].startswith("deck_acceleration:")
+    assert lines[0].endswith("fail [EN 1990 A2.4.4.2.1(4)P]")
 
 
 def test_a_sweep_short_of_1_2_design_speed_is_noted(checked):

@@ -16,8 +16,7 @@ from test_paths_agree import assert_paths_agree
 
 from solver import build_model, parse_case, run_sweep, solve_history, solve_speed
 from solver.case.schema import PsdIrregularity
-from solver.model.irregularity import build_irregularity, period_grid, spectrum, synthesise, waves
-from solver.model.irregularity import smooth
+from solver.model.irregularity import build_irregularity, period_grid, smooth, spectrum, synthesise, waves
 
 PSD = {"kind": "psd", "spectrum": "german_high", "seed": 11, "wavelength_min": 2.0, "wavelength_max": 80.0}
 

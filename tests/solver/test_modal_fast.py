@@ -28,7 +28,8 @@ def span_case(solution="modal", l=1.0, dt=1e-3, speed=90.0, train="HSLM-A1", **e
 def peaks(result: dict, name: str) -> dict:
     m = result["monitors"][name]
     return {"w_max": m["displacement"]["max"], "w_min": m["displacement"]["min"], "M_max": m["moment"]["max"],
-            "M_min": m["moment"]["min"], "a": m["acceleration"]["max_abs"], "a_filtered": m["acceleration"]["filtered_max_abs"]}
+            "M_min": m["moment"]["min"], "a": m["acceleration"]["max_abs"],
+            "a_filtered": m["acceleration"]["filtered_max_abs"]}
 
 
 # 90 m/s: HSLM-A1 (D = 18 m) at resonance f1·D; 55.6 m/s (200 km/h) off resonance; 111 m/s (400 km/h), top speed

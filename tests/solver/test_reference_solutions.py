@@ -70,9 +70,10 @@ def test_series_solution_is_fryba_formula_and_solves_the_modal_equation():
     for mode, zeta in ((1, 0.02), (3, 0.0), (20, 1.7)):
         w, W, F = omega[mode - 1], mode * np.pi * c / SPAN, 2 * P / (m * SPAN)
         on, off = s[s <= T], s[s > T]
-        forced = solve_ivp(lambda x, y: [y[1], F * np.sin(W * x) - 2 * zeta * w * y[1] - w * w * y[0]],
+        forced = solve_ivp(lambda x, y, F=F, W=W, w=w, zeta=zeta: [y[1], F * np.sin(W * x) - 2 * zeta * w * y[1]
+                                                                    - w * w * y[0]],
                            (0.0, T), [0.0, 0.0], t_eval=np.append(on, T), method="LSODA", rtol=1e-10, atol=1e-16)
-        free = solve_ivp(lambda x, y: [y[1], -2 * zeta * w * y[1] - w * w * y[0]],
+        free = solve_ivp(lambda x, y, w=w, zeta=zeta: [y[1], -2 * zeta * w * y[1] - w * w * y[0]],
                          (T, s[-1]), forced.y[:, -1], t_eval=off, method="LSODA", rtol=1e-10, atol=1e-16)
         ode = np.concatenate([forced.y[0, :-1], free.y[0]])
         zetas = np.full(n, 0.1)
@@ -249,7 +250,8 @@ def test_single_sprung_mass_matches_modal_superposition():
         fe_window.append(w[history.time <= (SPAN + 2 * Lt) / v * (1 + 1e-12)].max() / fe_static)
         fe_whole.append(w.max() / fe_static)
 
-    mc, mt, Jt, mw = veh["car_body"]["mass"], veh["bogie"]["mass"], veh["bogie"]["pitch_inertia"], veh["wheelset"]["mass"]
+    mc, mt = veh["car_body"]["mass"], veh["bogie"]["mass"]
+    Jt, mw = veh["bogie"]["pitch_inertia"], veh["wheelset"]["mass"]
     kp, cp, ks, cs = (veh["primary"]["stiffness"], veh["primary"]["damping"],
                       veh["secondary"]["stiffness"], veh["secondary"]["damping"])
     beam = _modal_beam(d, 12)

@@ -10,8 +10,8 @@ from conftest import case_dict
 from solver import build_model, case_summary, parse_case, results_document, solve_speed, static_reference
 from solver.model.elements import hermite
 from solver.model.kinematics import Motion
-from solver.post.measure import measure
 from solver.model.vehicles import G
+from solver.post.measure import measure
 
 RTOL = 1e-3  # ±0.1 %
 
@@ -124,7 +124,8 @@ def test_symmetric_structure_has_symmetric_influence_lines(name, centre, a):
     d["monitors"] = [{"name": "mid", "on": "bridge", "x": centre}, {"name": "left", "on": "bridge", "x": centre - a},
                      {"name": "right", "on": "bridge", "x": centre + a}]
     if d["track"]:
-        d["monitors"] += [{"name": "rail_left", "on": "rail", "x": centre - a}, {"name": "rail_right", "on": "rail", "x": centre + a}]
+        d["monitors"] += [{"name": "rail_left", "on": "rail", "x": centre - a},
+                          {"name": "rail_right", "on": "rail", "x": centre + a}]
     model = build_model(parse_case(d))
     length = 2 * centre
     x = np.concatenate([np.linspace(0.0, length, 93), [centre - a, centre + a, 0.37 * length]])
@@ -145,7 +146,8 @@ def test_symmetric_train_has_symmetric_static_envelope(name, centre, a):
     (Exactly so only where the position grid is symmetric, passage = n·Δx: 252 m = 1680 × 0.15 m here;
     not on the verification case, 146 m / 0.32 m = 456.25.)"""
     d = case_dict(name)
-    d["monitors"] = [{"name": "left", "on": "bridge", "x": centre - a}, {"name": "right", "on": "bridge", "x": centre + a}]
+    d["monitors"] = [{"name": "left", "on": "bridge", "x": centre - a},
+                     {"name": "right", "on": "bridge", "x": centre + a}]
     static = static_reference(build_model(parse_case(d)))["monitors"]
     for q in ("displacement", "moment"):
         for key in ("static_max", "static_min"):

@@ -195,7 +195,8 @@ def test_mixed_consist_layout():
     lengths = [13.0 + 3.0, 20.0, 20.0, 20.0, 20.0, 16.0]
     gaps = [5.0 - 1.5 - 1.25, 6.0 - 2.5, 6.0 - 2.5, 6.5 - 2.5, 6.0 - 1.25 - 1.5]
     assert case.consist().length == pytest.approx(sum(lengths) + sum(gaps)) == pytest.approx(-o.min())
-    assert veh.load.sum() == pytest.approx(G * sum(4 * c["wheelset"]["mass"] + 2 * c["bogie"]["mass"] + c["car_body"]["mass"]
+    assert veh.load.sum() == pytest.approx(G * sum(4 * c["wheelset"]["mass"] + 2 * c["bogie"]["mass"]
+                                                   + c["car_body"]["mass"]
                                                    for c in [POWER_CAR, VEHICLE, VEHICLE, VEHICLE, VEHICLE, POWER_CAR]))
     assert np.all(veh.m_w[16:20] == 0) and np.all(veh.bogie_y[16:20] == -1)  # the moving-force coach
 
@@ -203,7 +204,8 @@ def test_mixed_consist_layout():
 @pytest.mark.parametrize("base", ["lou2007-verification", "lou2007-ex2-simple-spans"])
 def test_woodbury_equals_direct_on_a_mixed_consist(base):
     monitors = MIXED_MONITORS if base == "lou2007-verification" else \
-        [{"name": "bridge_mid", "on": "bridge", "x": 39.0}, {"name": "rail_mid", "on": "rail", "x": 39.0}] + MIXED_MONITORS[1:]
+        [{"name": "bridge_mid", "on": "bridge", "x": 39.0},
+         {"name": "rail_mid", "on": "rail", "x": 39.0}] + MIXED_MONITORS[1:]
     assert_paths_agree(with_train({"vehicles": MIXED}, name=base, monitors=monitors))
 
 
@@ -218,7 +220,8 @@ def test_consist_default_monitors_skip_a_moving_force_end():
     (lambda t: t["vehicles"][0].pop("Ld"), "$.train.vehicles[0].Ld", ("needs ld",)),
     (lambda t: t["vehicles"][1].update(count=2), "$.train.vehicles[1].Ld", ("needs ld",)),  # repeats need Ld too
     (lambda t: t["vehicles"][0].update(Ld=2.4), "$.train.vehicles[0].Ld", ("half axle bases", "1.25")),
-    (lambda t: t["vehicles"][1]["car_body"].update(mass=-1.0), "$.train.vehicles[1].car_body.mass", ("greater than 0",)),
+    (lambda t: t["vehicles"][1]["car_body"].update(mass=-1.0), "$.train.vehicles[1].car_body.mass",
+     ("greater than 0",)),
     (lambda t: t["vehicles"][1].update(model="bicycle"), "$.train.vehicles[1]", ("full", "half", "moving_force")),
     (lambda t: t["vehicles"][1].update(colour="red"), "$.train.vehicles[1].colour", ("unknown field",)),
     (lambda t: t["vehicles"][0]["car_body"].pop("pitch_inertia"), "$.train.vehicles[0].car_body.pitch_inertia",
