@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: install test run sweep-example bench bench-service
+.PHONY: install test test-fast lint run sweep-example bench bench-service
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +18,16 @@ run: install
 
 test: install
 	$(BIN)/python -m pytest -q
+
+# The solver and the command line alone: no service processes, no browser, no fresh installs.
+test-fast: install
+	$(BIN)/python -m pytest -q -m "not service and not browser and not install"
+
+# Lint, types (solver/) and the import graph (layers, no circles).
+lint: install
+	$(BIN)/ruff check .
+	$(BIN)/mypy
+	$(BIN)/python scripts/check_imports.py
 
 sweep-example: install
 	$(BIN)/ttbi sweep examples/cases/lou2007-ex1-full.json --out out/ex1 --workers 2 --plot

@@ -1,4 +1,13 @@
-"""Shared fixtures. BLAS threads are capped so parallel workers do not oversubscribe the 2 cores."""
+"""Shared fixtures and markers. BLAS threads are capped so parallel workers do not oversubscribe the 2 cores.
+
+Markers (``pytest -m``; ``make test-fast`` runs ``-m "not service and not browser and not install"``):
+
+* ``service`` — starts real processes (uvicorn, Celery workers, Redis) or talks to them: every test under
+  tests/app/ and tests/worker/ and every test that uses a ``service``/``database_url`` fixture;
+* ``postgres`` — runs on a PostgreSQL database (the ``postgresql`` parameter of ``database_url``);
+* ``browser`` — drives headless Chromium (the ``browser``/``page`` fixtures);
+* ``install`` — builds a fresh virtual environment or clone (slow).
+"""
 
 import os
 
@@ -23,3 +32,23 @@ def case_dict(name: str) -> dict:
 @pytest.fixture
 def verification_case() -> dict:
     return case_dict("lou2007-verification")
+
+
+#: Fixtures whose use makes a test a service test (real processes).
+SERVICE_FIXTURES = {"service", "locked_service", "database_url", "redis_server"}
+BROWSER_FIXTURES = {"browser", "page"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark tests by what they need (see the module docstring), so that ``-m`` selects them."""
+    for item in items:
+        fixtures = set(getattr(item, "fixturenames", ()))
+        parts = Path(str(item.fspath)).relative_to(ROOT).parts
+        if parts[:2] in (("tests", "app"), ("tests", "worker"), ("tests", "service"), ("tests", "dashboard")) \
+                or fixtures & SERVICE_FIXTURES:
+            item.add_marker(pytest.mark.service)
+        if fixtures & BROWSER_FIXTURES:
+            item.add_marker(pytest.mark.browser)
+        callspec = getattr(item, "callspec", None)
+        if callspec is not None and "postgresql" in str(callspec.params.get("database_url", "")):
+            item.add_marker(pytest.mark.postgres)

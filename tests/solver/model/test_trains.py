@@ -11,16 +11,16 @@ import jsonschema
 import numpy as np
 import pytest
 from conftest import ROOT, case_dict
-from test_case_validation import assert_error
-from test_paths_agree import assert_paths_agree
 
 from solver import build_model, parse_case, run_sweep, solve_speed
 from solver.case.library import HSLM_A, hslm_a_axles
 from solver.model.trains import describe_train, train_layout
 from solver.model.vehicles import G
+from tests.solver.case.test_case_validation import assert_error
+from tests.solver.solve.test_paths_agree import assert_paths_agree
 
 HSLM_DATA = json.loads((ROOT / "examples" / "data" / "hslm-a.json").read_text())["trains"]
-SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
+SCHEMA = json.loads((Path(__file__).resolve().parents[2] / "results.schema.json").read_text())
 VEHICLE = case_dict("lou2007-verification")["vehicle"]
 
 

@@ -11,12 +11,12 @@ import pytest
 from conftest import case_dict
 from scipy.integrate import quad
 from scipy.signal import welch
-from test_case_validation import assert_error
-from test_paths_agree import assert_paths_agree
 
 from solver import build_model, parse_case, run_sweep, solve_history, solve_speed
 from solver.case.schema import PsdIrregularity
 from solver.model.irregularity import build_irregularity, period_grid, smooth, spectrum, synthesise, waves
+from tests.solver.case.test_case_validation import assert_error
+from tests.solver.solve.test_paths_agree import assert_paths_agree
 
 PSD = {"kind": "psd", "spectrum": "german_high", "seed": 11, "wavelength_min": 2.0, "wavelength_max": 80.0}
 

@@ -12,7 +12,7 @@ from conftest import case_dict
 
 from solver import build_model, case_summary, parse_case, results_csv, run_sweep
 
-SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
+SCHEMA = json.loads((Path(__file__).resolve().parents[2] / "results.schema.json").read_text())
 SPEEDS = [96.0, 40.0, 62.0]  # deliberately unsorted: the document sorts them
 
 

@@ -160,8 +160,8 @@ def test_figure_names_and_written_files(tmp_path):
 
 
 def test_no_pyplot_is_imported():
-    code = ("import sys, solver.post.plots as p; from tests.test_plots import document; "
+    code = ("import sys, solver.post.plots as p; from tests.solver.post.test_plots import document; "
             "p.render_figure(document(), 'bridge_mid-displacement-dmf', 'png'); "
             "sys.exit('matplotlib.pyplot' in sys.modules)")
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[3]
     subprocess.run([sys.executable, "-c", code], cwd=root, check=True, timeout=120)

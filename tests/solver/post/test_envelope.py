@@ -5,12 +5,12 @@ from pathlib import Path
 
 import jsonschema
 import pytest
-from test_modal_fast import span_case
 
 from solver import CaseError, parse_case, results_csv, run_sweep
 from solver.case import HSLM_A
+from tests.solver.solve.test_modal_path import span_case
 
-SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
+SCHEMA = json.loads((Path(__file__).resolve().parents[2] / "results.schema.json").read_text())
 TRAINS = ["HSLM-A1", "HSLM-A4", "HSLM-A9"]
 
 

@@ -13,7 +13,7 @@ from solver.model.modes import filter_cutoff_hz
 from solver.post.checks import COMFORT_LIMIT, DECK_ACCELERATION_LIMIT, evaluate_checks, summary_lines
 from solver.post.signal import lowpass
 
-SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
+SCHEMA = json.loads((Path(__file__).resolve().parents[2] / "results.schema.json").read_text())
 
 
 def test_lowpass_removes_a_sine_above_the_cutoff_and_keeps_one_below():
