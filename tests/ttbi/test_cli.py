@@ -14,7 +14,7 @@ import pytest
 from conftest import CASES, ROOT, case_dict
 
 VERIFICATION = CASES / "lou2007-verification.json"
-SCHEMA_FILE = Path(__file__).with_name("results.schema.json")
+SCHEMA_FILE = ROOT / "tests" / "results.schema.json"
 
 
 def ttbi(*args, cwd=None) -> subprocess.CompletedProcess:

@@ -12,11 +12,12 @@ matplotlib.use("Agg")
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from matplotlib.figure import Figure
 
 from solver.post import plots
 
-SCHEMA_FILE = Path(__file__).with_name("results.schema.json")
+SCHEMA_FILE = ROOT / "tests" / "results.schema.json"
 NAME = "Test <case> & 'quotes' -- costs $5"
 
 
