@@ -4,7 +4,7 @@ The API works in SI: displacement m, acceleration m/s², bending moment N m, for
 An engineer reads a deflection in mm, a moment in kN·m, a force in kN and a design speed in km/h,
 so the dashboard shows those (:data:`UNITS`; speeds in m/s with km/h beside them), and the PNG and
 SVG it downloads are drawn in the same units: :func:`in_units` scales a results document before
-:mod:`solver.plots` draws it, and :func:`figure_bytes` adds a km/h axis along the top of every plot
+:mod:`solver.post.plots` draws it, and :func:`figure_bytes` adds a km/h axis along the top of every plot
 against speed.  A figure filed from the dashboard reads as the screen did.
 
 ``GET /dashboard/config.json`` (app/dashboard/routes.py) hands :data:`UNITS` to the page, so the
@@ -18,7 +18,7 @@ from typing import Literal
 
 from matplotlib.axes import Axes
 
-from solver import plots
+from solver.post import plots
 
 #: 1 m/s = 3.6 km/h.
 KMH_PER_MS = 3.6

@@ -24,8 +24,9 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, NamedTuple, Sequence
+from typing import NamedTuple
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -95,14 +96,14 @@ def parse_speeds(text: str) -> tuple[float, float, float]:
 
 def case_line(case) -> str:
     """One line describing a valid case."""
-    from solver.envelope import describe_trains
-    from solver.trains import describe_train
+    from solver.model.trains import describe_train
+    from solver.post.envelope import describe_trains
 
     s = case.analysis.speeds
     spans = " + ".join("/".join(f"{x:g}" for x in b.spans) for b in case.bridges)
     track = (f"track {case.track.left_approach:g} + {case.bridges_length:g} + {case.track.right_approach:g} m"
              if case.track else "no track")
-    trains = describe_trains(case) if case.trains is not None else describe_train(case)
+    trains = describe_trains(case) if case.several_trains else describe_train(case)
     return (f"{case.name!r}: {trains}, bridges {spans} m, {track}, "
             f"l = {case.mesh.element_length:g} m, {s.count} speeds {s.start:g}–{s.stop:g} m/s")
 
@@ -182,7 +183,7 @@ def run_sweep(args: argparse.Namespace) -> int:
 def summary_lines(document: dict) -> list[str]:
     """One line per code check (``check <id>: ...``) and, for several trains, per bridge monitor the envelope's
     peak deflection and the train that governs it."""
-    from solver.checks import summary_lines as check_lines
+    from solver.post.checks import summary_lines as check_lines
 
     lines = []
     if "envelope" in document:
@@ -192,7 +193,8 @@ def summary_lines(document: dict) -> list[str]:
                 continue
             i = max(range(len(block["max"])), key=lambda k: block["max"][k])
             lines.append(f"envelope of {len(document['envelope']['trains'])} trains, {name}: peak deflection "
-                         f"{block['max'][i]:.4g} m at {document['speeds'][i]:g} m/s ({block['governing_train']['max'][i]})")
+                         f"{block['max'][i]:.4g} m at {document['speeds'][i]:g} m/s "
+                         f"({block['governing_train']['max'][i]})")
     if "checks" in document:
         lines += [f"check {line}" for line in check_lines(document["checks"])]
     return lines
@@ -219,7 +221,7 @@ def _write(path: Path, text: str) -> bool:
 
 
 def _figures(document: dict, out: Path) -> list[Path] | None:
-    from solver.plots import write_figures
+    from solver.post.plots import write_figures
 
     try:
         return write_figures(document, out)
@@ -243,7 +245,7 @@ def read_results(path: str) -> dict:
     InputError
         If the file cannot be read, is not JSON or is not a results document.
     """
-    from solver.results import SCHEMA
+    from solver.post.results import SCHEMA
 
     data = _read_bytes(path)
     try:

@@ -247,7 +247,7 @@ def draw_overlay(documents: list[dict], labels: list[str], name: str):
     KeyError
         If the name is malformed or a document lacks that monitor, quantity or statistic.
     """
-    from solver import plots
+    from solver.post import plots
 
     parsed = parse_figure_name(name)
     if parsed is None:
@@ -257,7 +257,7 @@ def draw_overlay(documents: list[dict], labels: list[str], name: str):
 
 def render_overlay(documents: list[dict], labels: list[str], name: str, fmt: str) -> bytes:
     """The overlay ``name`` as PNG or SVG bytes (:func:`draw_overlay`)."""
-    from solver import plots
+    from solver.post import plots
 
     return plots.figure_bytes(draw_overlay(documents, labels, name).figure, fmt)
 

@@ -28,7 +28,6 @@ solver's train library.  The figures of a job it takes from
 from __future__ import annotations
 
 import gzip
-import logging
 import re
 from functools import lru_cache
 from importlib import resources
@@ -39,10 +38,8 @@ from fastapi.responses import FileResponse, Response
 
 from app import display
 from app.api.routes.history import PANELS
-from solver import plots
-from solver.trains import HSLM_A, LIBRARY
-
-log = logging.getLogger(__name__)
+from solver.case import HSLM_A, LIBRARY
+from solver.post import plots
 
 STATIC = Path(__file__).resolve().parent / "static"
 
@@ -164,7 +161,8 @@ def plotly_version() -> str:
     return match.group(1).decode() if match else "unknown"
 
 
-_GUARDED_STYLE = re.compile(rb'if\(!document\.getElementById\("([0-9A-Za-z_\-]{8,})"\)\)\{var \w+=document\.createElement\("style"\)')
+_GUARDED_STYLE = re.compile(rb'if\(!document\.getElementById\("([0-9A-Za-z_\-]{8,})"\)\)\{'
+                            rb'var \w+=document\.createElement\("style"\)')
 
 
 @lru_cache(maxsize=1)

@@ -13,9 +13,8 @@ import json
 import re
 import time
 
-from playwright.sync_api import expect
-
 from conftest import case_dict
+from playwright.sync_api import expect
 
 from .support import TOKEN, foreign_requests, hover_point
 

@@ -14,9 +14,8 @@ import copy
 import json
 import re
 
-from playwright.sync_api import expect
-
 from conftest import case_dict
+from playwright.sync_api import expect
 
 from .support import hover_point, submit_job
 from .test_browser import DMF, assert_clean, selected_job
@@ -71,7 +70,8 @@ def assert_table_is(page, checks: dict) -> None:
             expect(cells.nth(6)).to_contain_text(it["monitor"])
         if it.get("train"):
             expect(cells.nth(6)).to_contain_text(it["train"])
-        badge = {"pass": "PASS", "fail": "FAIL", "not_applicable": "not applicable", "reported": "reported"}[it["status"]]
+        badge = {"pass": "PASS", "fail": "FAIL", "not_applicable": "not applicable",
+                 "reported": "reported"}[it["status"]]
         expect(cells.nth(7).locator(".badge")).to_have_text(badge)
 
 

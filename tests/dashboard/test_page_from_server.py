@@ -17,9 +17,8 @@ import re
 import xml.etree.ElementTree as ET
 
 import pytest
-from playwright.sync_api import expect
-
 from conftest import case_dict
+from playwright.sync_api import expect
 
 from .support import submit_job
 from .test_browser import assert_clean, plot_data
@@ -81,7 +80,8 @@ def test_speeds_are_shown_in_kmh_beside_ms(service, job, page):
                             "x: gd._fullLayout.xaxis.title.text})")
         assert top["x"] == "train speed v [m/s]" and top["title"] == "train speed v [km/h]"
         assert top["range"] == top["bottom"]
-        assert len(top["text"]) >= 3 and all(float(t) == pytest.approx(v * 3.6) for v, t in zip(top["vals"], top["text"]))
+        assert len(top["text"]) >= 3
+        assert all(float(t) == pytest.approx(v * 3.6) for v, t in zip(top["vals"], top["text"]))
         assert re.search(r"\[(mm|m/s²|kN·m|kN|–)\]$", top["y"]), top["y"]  # a unit on every axis
         shown = plot.locator(".x2tick text").all_text_contents()
         assert shown and all(324 <= float(t) <= 360 for t in shown)

@@ -9,14 +9,13 @@ import xml.etree.ElementTree as ET
 from html.parser import HTMLParser
 
 import pytest
-
 from conftest import case_dict
 
 from app import display
 from app.api.routes.history import PANELS
 from app.dashboard.routes import STATIC
-from solver import plots
-from solver.trains import LIBRARY
+from solver.case import LIBRARY
+from solver.post import plots
 
 from .support import submit_job
 
@@ -193,7 +192,8 @@ def test_compare_plot_names_each_case(service, job):
     assert "verification, half vehicles" in texts and "Lou 2007 Sect. 4 verification" in texts
     png = service.client.get("/v1/compare/plot.png", params=params)
     assert png.status_code == 200 and png.content.startswith(b"\x89PNG\r\n\x1a\n")
-    shown = svg_texts(service.client.get("/v1/compare/plot.svg", params={**params, "stat": "max", "units": "display"}).content)
+    shown = svg_texts(service.client.get("/v1/compare/plot.svg",
+                                         params={**params, "stat": "max", "units": "display"}).content)
     assert "vertical displacement [mm]" in shown and "train speed v [km/h]" in shown
     r = service.client.get("/v1/compare/plot.svg", params={**params, "monitor": "rail_mid"})
     assert r.status_code == 422 and r.json()["errors"][0]["path"] == "$.query.monitor"
@@ -215,7 +215,8 @@ def test_dashboard_config_is_the_servers(service):
     r = service.client.get("/dashboard/config.json")
     assert r.status_code == 200, r.text
     cfg = r.json()
-    assert [t["name"] for t in cfg["trains"]] == list(LIBRARY) == [f"HSLM-A{i}" for i in range(1, 11)] + ["lou2007-table1"]
+    names = [t["name"] for t in cfg["trains"]]
+    assert names == list(LIBRARY) == [f"HSLM-A{i}" for i in range(1, 11)] + ["lou2007-table1"]
     assert cfg["trains"][0]["label"] == "HSLM-A1 (EN 1991-2: 18 coaches of 18 m, axle forces 170 kN)"
     units = {q: (u["unit"], u["scale"]) for q, u in cfg["quantities"].items()}
     assert units == {"displacement": ("mm", 1e3), "acceleration": ("m/s²", 1.0), "moment": ("kN·m", 1e-3),
@@ -231,9 +232,9 @@ def test_plot_list_is_the_solvers_figure_names(service, job):
     body = r.json()
     names = plots.figure_names(service.results(job["id"]))
     assert [p["name"] for p in body["data"]] == names and body["count"] == len(names) == 6
-    assert body["data"][0] == {"name": "bridge_mid-displacement-dmf", "monitor": "bridge_mid", "quantity": "displacement",
-                               "kind": "dmf", "png": f"/v1/jobs/{job['id']}/plots/bridge_mid-displacement-dmf.png",
-                               "svg": f"/v1/jobs/{job['id']}/plots/bridge_mid-displacement-dmf.svg"}
+    first = f"/v1/jobs/{job['id']}/plots/bridge_mid-displacement-dmf"
+    assert body["data"][0] == {"name": "bridge_mid-displacement-dmf", "monitor": "bridge_mid",
+                               "quantity": "displacement", "kind": "dmf", "png": f"{first}.png", "svg": f"{first}.svg"}
     assert body["data"][-1]["name"] == "contact-force-peak" and body["data"][-1]["quantity"] == "contact"
     for entry in body["data"]:  # each one is drawn
         assert service.client.get(entry["svg"]).status_code == 200
@@ -243,8 +244,9 @@ def test_plot_list_is_the_solvers_figure_names(service, job):
 def test_plots_in_display_units_read_as_the_screen(service, job):
     """?units=display: the dashboard's units on the axis (mm, kN·m, kN) and a km/h axis along the top."""
     base = f"/v1/jobs/{job['id']}/plots"
-    si = svg_texts(service.client.get(f"{base}/bridge_mid-displacement-peak.svg").content)
-    shown = svg_texts(service.client.get(f"{base}/bridge_mid-displacement-peak.svg", params={"units": "display"}).content)
+    peak = f"{base}/bridge_mid-displacement-peak.svg"
+    si = svg_texts(service.client.get(peak).content)
+    shown = svg_texts(service.client.get(peak, params={"units": "display"}).content)
     assert "vertical displacement [m]" in si and "km/h" not in si
     assert "vertical displacement [mm]" in shown and "train speed v [km/h]" in shown and "train speed v [m/s]" in shown
     kmh_ticks = [v for v in numbers_in(shown) if 300 < v < 400]  # m/s ticks 90 … 100, values a few mm
@@ -261,7 +263,8 @@ def test_display_document_scales_values_not_ratios(service, job):
     doc = service.results(job["id"])
     shown = display.in_units(doc, "display")
     si, mm = doc["monitors"]["bridge_mid"]["displacement"], shown["monitors"]["bridge_mid"]["displacement"]
-    assert mm["unit"] == "mm" and mm["max"] == [v * 1e3 for v in si["max"]] and mm["static_max"] == si["static_max"] * 1e3
+    assert mm["unit"] == "mm" and mm["max"] == [v * 1e3 for v in si["max"]]
+    assert mm["static_max"] == si["static_max"] * 1e3
     assert mm["dmf"] == si["dmf"] and shown["speeds"] == doc["speeds"]
     assert shown["contact"]["min_force"] == [v * 1e-3 for v in doc["contact"]["min_force"]]
     assert doc["monitors"]["bridge_mid"]["displacement"]["unit"] == "m"  # the document itself is untouched

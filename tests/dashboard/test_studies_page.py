@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import json
 
-from playwright.sync_api import expect
-
 from conftest import case_dict
+from playwright.sync_api import expect
 
 from .test_browser import assert_clean, plot_data, wait_for_traces
 

@@ -8,7 +8,7 @@ from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import Response
 
 import solver
-from solver import plots
+from solver.post import plots
 from app import display, service
 from app.api.deps import OwnerDep, SessionDep
 from app.api.routes.jobs import job_or_404
@@ -66,7 +66,7 @@ CONTACT_PLOT = "contact-force-peak"
 
 
 def plot_entry(base: str, name: str) -> dict:
-    """A plot of :func:`solver.plots.figure_names`: its monitor, quantity and kind (``dmf`` or ``peak``),
+    """A plot of :func:`solver.post.plots.figure_names`: its monitor, quantity and kind (``dmf`` or ``peak``),
     and where to get it."""
     monitor, quantity, kind = (None, "contact", "peak") if name == CONTACT_PLOT else name.rsplit("-", 2)
     return {"name": name, "monitor": monitor, "quantity": quantity, "kind": kind,

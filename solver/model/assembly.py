@@ -1,0 +1,329 @@
+"""The speed-independent finite-element model of a case.
+
+Structure DOFs (rail and bridge nodes, two per node: deflection w [m] and
+rotation θ [rad]) are numbered by station along x — rail node, then the
+bridge node(s) below it — so the structural matrices are banded.  Constrained
+DOFs (pinned rail ends, every pier and abutment) are left out; index −1 in a
+DOF table means "fixed at zero".
+
+Each beam element is a :class:`BeamElement` record that states the rows it
+adds to the global matrices, including the rail bed between rail and deck
+(K_rr3, C_rr2 on the rail, K_bi2, C_bi2 on the deck, and −k_rb ∫NᵀN in the
+coupling blocks K_rb = K_brᵀ of eq. 25).  The same records assemble the
+global K, C, M and recover the element end forces (bending moments).
+
+Vehicle DOFs (six per vehicle, eq. 3) follow, with the per-vehicle matrices
+M_vj, K_vj, C_vj of eqs. 9–11 (see :mod:`solver.model.vehicles`).  Wheels are
+described by per-wheel arrays (offset behind the leading axle, static load
+P_h, m_w, k_p, c_p, L_t and the bogie DOFs they hang from).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from solver.case import BridgeMonitor, Case, RailMonitor, VehicleMonitor, elements_in
+from solver.model.elements import beam_stiffness, consistent_mass
+from solver.model.irregularity import Irregularity, build_irregularity, smooth
+from solver.model.modes import natural_frequencies, rayleigh_coefficients
+from solver.model.trains import train_layout
+from solver.model.vehicles import VehicleSet, build_vehicles
+
+#: Number of natural frequencies reported per bridge.
+REPORTED_MODES = 8
+
+
+@dataclass
+class BeamElement:
+    """Rows one beam element adds to the global matrices.
+
+    ``own`` are its four DOFs [w1, θ1, w2, θ2]; ``partner`` the four DOFs of
+    the beam on the other side of the rail bed (bridge under a rail element,
+    rail over a bridge element), or None.  Its end forces are
+    ``f = K_own u_own + K_partner u_partner + (C…) u̇ + M_own ü − f_wheels``.
+    """
+
+    own: np.ndarray
+    partner: np.ndarray | None
+    K_own: np.ndarray
+    C_own: np.ndarray
+    M_own: np.ndarray
+    K_partner: np.ndarray | None
+    C_partner: np.ndarray | None
+    beam: int  # 0 the rail, i + 1 bridge i
+    running: int  # index of this element on the running surface, or −1
+
+
+@dataclass
+class BridgeModes:
+    bridge: int
+    omega: np.ndarray  # rad/s
+
+
+@dataclass
+class Model:
+    case: Case
+    l: float  # element length [m]
+    n_structure: int
+    n_vehicle: int
+    K_s: sp.csr_matrix
+    C_s: sp.csr_matrix
+    M_s: sp.csr_matrix
+    elements: list[BeamElement]
+    running_dofs: np.ndarray  # (n_running_elements, 4) structure DOFs of the running surface, −1 fixed
+    running_length: float  # m
+    vehicles: VehicleSet
+    modes: list[BridgeModes]
+    monitors: list[MonitorPoint]
+    passage_length: float  # m: leading axle from x = 0 until the trailing axle leaves
+    warnings: list[str] = field(default_factory=list)
+    irregularity: Irregularity = smooth  # r(x) of the running surface (the case's ``irregularity``)
+
+    @property
+    def n_dof(self) -> int:
+        return self.n_structure + self.n_vehicle
+
+    @property
+    def has_track(self) -> bool:
+        return self.case.track is not None
+
+    def cached(self, key: str, compute):
+        """A derived, speed-independent quantity, computed once per model."""
+        store = self.__dict__.setdefault("_cache", {})
+        if key not in store:
+            store[key] = compute()
+        return store[key]
+
+
+@dataclass
+class MonitorPoint:
+    """A monitored quantity set: displacement, acceleration and (on beams) bending moment.
+
+    On a beam: ``w_dof`` is the structure DOF of the node's deflection (−1 at a
+    support); the moment is the mean over ``sides`` of ``sign · f_e[row]``.
+    On a vehicle: ``vehicle_weights`` combine vehicle DOFs into the car-body point.
+    """
+
+    name: str
+    on: str
+    x: float | None = None
+    bridge: int | None = None
+    vehicle: int | None = None
+    point: str | None = None
+    w_dof: int = -1
+    sides: list[tuple[BeamElement, int, float]] = field(default_factory=list)
+    vehicle_weights: np.ndarray | None = None
+
+
+class _Numbering:
+    """Free-DOF numbering by station along x (rail first, then bridges)."""
+
+    def __init__(self):
+        self.keys: list[tuple] = []
+
+    def add(self, x: float, beam: int, node: int, dof: int, fixed: bool):
+        if not fixed:
+            self.keys.append((round(x, 9), beam, node, dof))
+
+    def finish(self) -> dict[tuple, int]:
+        order = sorted(self.keys)
+        return {(beam, node, dof): i for i, (_, beam, node, dof) in enumerate(order)}
+
+
+def build_model(case: Case) -> Model:
+    """Assemble every speed-independent part of the case's FE model."""
+    l = case.mesh.element_length
+    track = case.track
+    n_left = elements_in(track.left_approach, l) if track else 0
+    n_bridge_el = [sum(elements_in(s, l) for s in b.spans) for b in case.bridges]
+    n_rail_el = n_left + sum(n_bridge_el) + (elements_in(track.right_approach, l) if track else 0)
+
+    numbering = _Numbering()
+    # beam 0 is the rail, beam i + 1 is bridge i
+    if track:
+        pinned = track.rail_ends == "pinned"
+        for node in range(n_rail_el + 1):
+            end = node in (0, n_rail_el)
+            numbering.add(node * l, 0, node, 0, fixed=pinned and end)
+            numbering.add(node * l, 0, node, 1, fixed=False)
+    bridge_first_el = np.cumsum([n_left] + n_bridge_el)[:-1]
+    supports = [_support_nodes(b, l) for b in case.bridges]
+    for i, n_el in enumerate(n_bridge_el):
+        for node in range(n_el + 1):
+            x = (bridge_first_el[i] + node) * l
+            numbering.add(x, i + 1, node, 0, fixed=node in supports[i])
+            numbering.add(x, i + 1, node, 1, fixed=False)
+    index = numbering.finish()
+    n_s = len(index)
+
+    def dofs(beam: int, e: int) -> np.ndarray:
+        return np.array([index.get((beam, e, 0), -1), index.get((beam, e, 1), -1),
+                         index.get((beam, e + 1, 0), -1), index.get((beam, e + 1, 1), -1)], dtype=np.int64)
+
+    warnings: list[str] = []
+    modes: list[BridgeModes] = []
+    elements: list[BeamElement] = []
+    bed = track.bed if track else None
+    B_k = consistent_mass(bed.stiffness, l) if bed else None
+    B_c = consistent_mass(bed.damping, l) if bed else None
+
+    # bridges: bare K1, M for the eigen-solution, then Rayleigh C1 (eq. 20)
+    bridge_el_dofs: list[list[np.ndarray]] = []
+    for i, bridge in enumerate(case.bridges):
+        Ke, Me = beam_stiffness(bridge.E * bridge.I, l), consistent_mass(bridge.mass_per_length, l)
+        el_dofs = [dofs(i + 1, e) for e in range(n_bridge_el[i])]
+        bridge_el_dofs.append(el_dofs)
+        omega = _bare_frequencies(el_dofs, Ke, Me, REPORTED_MODES)
+        modes.append(BridgeModes(i, omega))
+        alpha, beta = rayleigh_coefficients(bridge.damping_ratio, omega)
+        for e, d in enumerate(el_dofs):
+            rail_e = bridge_first_el[i] + e
+            partner = dofs(0, rail_e) if track else None
+            elements.append(BeamElement(
+                own=d, partner=partner,
+                K_own=Ke + (B_k if track else 0.0), C_own=alpha * Me + beta * Ke + (B_c if track else 0.0), M_own=Me,
+                K_partner=-B_k if track else None, C_partner=-B_c if track else None,
+                beam=i + 1, running=-1 if track else rail_e,
+            ))
+
+    if track:
+        rail = track.rail
+        Ke, Me = beam_stiffness(rail.E * rail.I, l), consistent_mass(rail.mass_per_length, l)
+        rail_dofs = [dofs(0, e) for e in range(n_rail_el)]
+        # ζ_r (eq. 20 for the rail): ω1, ω2 of the rail on its bed over rigid ground; C = αM_r + βK_r1
+        alpha, beta = rayleigh_coefficients(rail.damping_ratio, _bare_frequencies(rail_dofs, Ke + B_k, Me, 4)) \
+            if rail.damping_ratio > 0 else (0.0, 0.0)
+        under = {}
+        for i, el_dofs in enumerate(bridge_el_dofs):
+            for e, d in enumerate(el_dofs):
+                under[bridge_first_el[i] + e] = d
+        for e, d in enumerate(rail_dofs):
+            partner = under.get(e)
+            elements.append(BeamElement(
+                own=d, partner=partner,
+                K_own=Ke + B_k, C_own=alpha * Me + beta * Ke + B_c, M_own=Me,
+                K_partner=-B_k if partner is not None else None,
+                C_partner=-B_c if partner is not None else None,
+                beam=0, running=e,
+            ))
+        beta_r = (bed.stiffness / (4 * rail.E * rail.I)) ** 0.25
+        if bed.stiffness > 0 and l > 0.5 / beta_r:
+            warnings.append(
+                f"rail element length {l} m exceeds 0.5/β_r = {0.5 / beta_r:.3g} m "
+                f"(β_r = (k_rb/(4 E_r I_r))^¼ = {beta_r:.4g} 1/m): rail moments under a wheel are coarse"
+            )
+
+    K_s, C_s, M_s = (_assemble(elements, n_s, attr) for attr in ("K", "C", "M"))
+    running = sorted((el for el in elements if el.running >= 0), key=lambda el: el.running)
+    running_dofs = np.array([el.own for el in running], dtype=np.int64).reshape(-1, 4)
+    vehicles = build_vehicles(case)
+    model = Model(
+        case=case, l=l, n_structure=n_s, n_vehicle=vehicles.n_dof,
+        K_s=K_s, C_s=C_s, M_s=M_s, elements=elements,
+        running_dofs=running_dofs, running_length=len(running) * l,
+        vehicles=vehicles, modes=modes, monitors=[],
+        passage_length=case.model_length + case.consist().length, warnings=warnings,
+        irregularity=build_irregularity(case.irregularity, case.model_length),
+    )
+    model.monitors = _monitor_points(model, index, n_left, bridge_first_el, n_bridge_el)
+    return model
+
+
+def _support_nodes(bridge, l: float) -> set[int]:
+    nodes, at = {0}, 0
+    for span in bridge.spans:
+        at += elements_in(span, l)
+        nodes.add(at)
+    return nodes
+
+
+def _assemble(elements: list[BeamElement], n: int, kind: str) -> sp.csr_matrix:
+    """Global matrix (``kind`` K, C or M) from the element rows, fixed DOFs dropped."""
+    rows, cols, vals = [], [], []
+    for el in elements:
+        blocks = [(el.own, getattr(el, f"{kind}_own"))]
+        partner = getattr(el, f"{kind}_partner", None) if kind != "M" else None
+        if partner is not None:
+            blocks.append((el.partner, partner))
+        for col_dofs, block in blocks:
+            r, c = np.meshgrid(el.own, col_dofs, indexing="ij")
+            keep = (r >= 0) & (c >= 0)
+            rows.append(r[keep])
+            cols.append(c[keep])
+            vals.append(block[keep])
+    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
+
+
+def _bare_frequencies(el_dofs: list[np.ndarray], Ke: np.ndarray, Me: np.ndarray, count: int) -> np.ndarray:
+    """ω (rad/s) of the beam made of ``el_dofs`` alone, with element stiffness ``Ke`` and mass ``Me``."""
+    used = np.unique(np.concatenate(el_dofs))
+    used = used[used >= 0]
+    local = {g: i for i, g in enumerate(used)}
+    bare = [BeamElement(np.array([local.get(g, -1) for g in d]), None, Ke, Ke, Me, None, None, -1, -1) for d in el_dofs]
+    n = len(used)
+    return natural_frequencies(_assemble(bare, n, "K"), _assemble(bare, n, "M"), count)
+
+
+def _monitor_points(model: Model, index, n_left: int, bridge_first_el, n_bridge_el) -> list[MonitorPoint]:
+    case, l = model.case, model.l
+    specs = case.monitors if case.monitors else default_monitors(case)
+    by_beam: dict[int, list[BeamElement]] = {}
+    for el in model.elements:
+        by_beam.setdefault(el.beam, []).append(el)
+    points = []
+    for spec in specs:
+        if isinstance(spec, VehicleMonitor):
+            points.append(MonitorPoint(spec.name, "vehicle", vehicle=spec.vehicle, point=spec.point,
+                                       vehicle_weights=model.vehicles.point_weights(spec.vehicle, spec.point)))
+            continue
+        if isinstance(spec, RailMonitor):
+            beam, node = 0, elements_in(spec.x, l)
+            bridge = None
+        else:
+            bridge = case.locate(spec.x, spec.bridge).bridge
+            beam, node = bridge + 1, elements_in(spec.x, l) - bridge_first_el[bridge]
+        elems = by_beam[beam]
+        sides = []
+        if node > 0:
+            sides.append((elems[node - 1], 3, -1.0))  # right end of the element on the left
+        if node < len(elems):
+            sides.append((elems[node], 1, +1.0))  # left end of the element on the right
+        points.append(MonitorPoint(spec.name, spec.on, x=spec.x, bridge=bridge,
+                                   w_dof=index.get((beam, node, 0), -1), sides=sides))
+    return points
+
+
+def default_monitors(case: Case) -> list:
+    """Midpoint of every span of every bridge, the rail above it, and the leading and trailing car bodies' CG
+    (where those vehicles have a car body)."""
+    l = case.mesh.element_length
+    out: list = []
+    start = case.bridge_start
+    for i, bridge in enumerate(case.bridges):
+        at = start
+        for j, span in enumerate(bridge.spans):
+            mid = at + l * round(span / l / 2)  # nearest node to midspan
+            out.append(BridgeMonitor(name=f"bridge_b{i}_s{j}", on="bridge", x=mid, bridge=i))
+            if case.track:
+                out.append(RailMonitor(name=f"rail_b{i}_s{j}", on="rail", x=mid))
+            at += span
+        start += bridge.length
+    cars = train_layout(case).cars
+    if cars and cars[0].has_dof:
+        out.append(VehicleMonitor(name="car_first_cg", on="vehicle", vehicle=0, point="cg"))
+    if cars and cars[-1].has_dof:
+        out.append(VehicleMonitor(name="car_last_cg", on="vehicle", vehicle=-1, point="cg"))
+    return out
+
+
+def passage_time(case: Case, speed: float, distance: float) -> float:
+    """Time [s] for the leading axle to travel ``distance`` [m] from rest position x = 0 at initial
+    speed ``speed`` [m/s] with constant acceleration a: s = v t + a t²/2."""
+    a = case.analysis.acceleration
+    if abs(a) < 1e-12:
+        return distance / speed
+    return (-speed + math.sqrt(speed * speed + 2 * a * distance)) / a

@@ -1,0 +1,142 @@
+"""From a state history to what an engineer reads: monitor series and wheel–rail contact forces.
+
+Shared by both solution paths and by the static reference.
+
+* Deflection and acceleration at a beam node are its w DOF (zero at a support).
+* Bending moment M = −EI w″ (sagging positive) at a node is recovered from the
+  end forces of the elements beside it, f_e = K_e u_e + C_e u̇_e + M_e ü_e −
+  f_ext (rail bed included, wheel loads N_hᵀR_h on the running surface):
+  M = −f_e[θ2] at the right end of the element on the left, +f_e[θ1] at the
+  left end of the one on the right; the mean of the two is reported.
+* Contact force of wheel h (N, compression positive):
+  R_h = P_h − m_w ÿ_w − k_p (y_w − y_pt) − c_p (ẏ_w − ẏ_pt) with
+  y_w = N q + r, ẏ_w = N q̇ + v N′q + v r′,
+  ÿ_w = N q̈ + 2v N′q̇ + (v² N″ + a N′) q + v² r″ + a r′ and y_pt = y_t ∓ L_t θ_t.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from solver.model import Model, MonitorPoint
+from solver.model.irregularity import Irregularity, smooth
+from solver.model.kinematics import Motion, wheel_shapes_over_time
+
+
+@dataclass
+class Measurements:
+    """Series at the instants ``time``: per monitor ``{"displacement", "acceleration", "moment"}``
+    (moment absent on vehicles), the contact force (T, W) of each wheel, NaN off the running surface, and
+    the wheels' positions x (T, W) [m]."""
+
+    time: np.ndarray
+    monitors: dict[str, dict[str, np.ndarray]]
+    contact: np.ndarray
+    wheel_x: np.ndarray
+
+
+def _gather(X: np.ndarray, dofs: np.ndarray) -> np.ndarray:
+    """X[:, dofs] with zero where a DOF is fixed (−1); ``dofs`` may be (T, ..., 4) aligned with X's rows."""
+    safe = np.maximum(dofs, 0)
+    if dofs.ndim == 1:
+        values = X[:, safe]
+    else:
+        values = np.take_along_axis(X, safe.reshape(X.shape[0], -1), axis=1).reshape(dofs.shape)
+    return np.where(dofs >= 0, values, 0.0)
+
+
+def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | None, time: np.ndarray,
+            motion: Motion, irregularity: Irregularity = smooth, static: bool = False) -> Measurements:
+    """Monitor series and contact forces of the states (U, V, A) at ``time``.
+
+    ``static=True``: the states are static solutions (V = A = 0) of the structure alone and every wheel on
+    the running surface carries exactly its static load P_h.
+    """
+    n_s = model.n_structure
+    Us = U[:, :n_s]
+    Vs = V[:, :n_s] if V is not None else None
+    As = A[:, :n_s] if A is not None else None
+    veh = model.vehicles
+    x_lead = motion.position(time)
+    shapes, element = wheel_shapes_over_time(x_lead, veh.offset, model.l, model.running_dofs.shape[0])
+    on = element >= 0
+    if static or veh.n_dof == 0:
+        contact = np.where(on, veh.load[None, :], np.nan)
+    else:
+        contact = _contact(model, U, V, A, shapes, element, motion.speed(time), motion.a, x_lead, irregularity)
+    series = {}
+    for point in model.monitors:
+        if point.on == "vehicle":
+            if not static:
+                series[point.name] = {"displacement": U[:, n_s:] @ point.vehicle_weights,
+                                      "acceleration": A[:, n_s:] @ point.vehicle_weights}
+            continue
+        zero = np.zeros(len(time))
+        disp = Us[:, point.w_dof] if point.w_dof >= 0 else zero
+        acc = As[:, point.w_dof] if (point.w_dof >= 0 and As is not None) else zero
+        series[point.name] = {"displacement": disp, "acceleration": acc,
+                              "moment": _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(contact))}
+    return Measurements(time, series, contact, x_lead[:, None] + veh.offset[None, :])
+
+
+def _contact(model, U, V, A, shapes, element, speed, accel, x_lead, irregularity):
+    veh = model.vehicles
+    r, r1, r2 = (np.ascontiguousarray(np.broadcast_to(q, element.shape), dtype=float)
+                 for q in irregularity(x_lead[:, None] + veh.offset[None, :]))
+    return _contact_forces(U, V, A, shapes, element, model.running_dofs, model.n_structure, speed, accel,
+                           r, r1, r2, veh.load, veh.m_w, veh.k_p, veh.c_p, veh.bogie_y, veh.bogie_theta, veh.arm)
+
+
+@njit(cache=True)
+def _contact_forces(U, V, A, shapes, element, running_dofs, n_s, speed, accel, r, r1, r2,
+                    load, m_w, k_p, c_p, bogie_y, bogie_theta, arm):
+    """R[t, h] of the module docstring; NaN where the wheel is off the running surface."""
+    T, W = element.shape
+    R = np.full((T, W), np.nan)
+    for t in range(T):
+        v = speed[t]
+        for h in range(W):
+            if element[t, h] < 0:
+                continue
+            d = running_dofs[element[t, h]]
+            Nq = N1q = N2q = Nqd = N1qd = Nqdd = 0.0
+            for k in range(4):
+                if d[k] >= 0:
+                    q, qd, qdd = U[t, d[k]], V[t, d[k]], A[t, d[k]]
+                    Nq += shapes[t, h, 0, k] * q
+                    N1q += shapes[t, h, 1, k] * q
+                    N2q += shapes[t, h, 2, k] * q
+                    Nqd += shapes[t, h, 0, k] * qd
+                    N1qd += shapes[t, h, 1, k] * qd
+                    Nqdd += shapes[t, h, 0, k] * qdd
+            y_w = Nq + r[t, h]
+            yd_w = Nqd + v * N1q + v * r1[t, h]
+            ydd_w = Nqdd + 2 * v * N1qd + v * v * N2q + accel * N1q + v * v * r2[t, h] + accel * r1[t, h]
+            y_p = yd_p = 0.0  # a bare axle force hangs from no bogie
+            if bogie_y[h] >= 0:
+                iy, it = n_s + bogie_y[h], n_s + bogie_theta[h]
+                y_p = U[t, iy] + arm[h] * U[t, it]
+                yd_p = V[t, iy] + arm[h] * V[t, it]
+            R[t, h] = load[h] - m_w[h] * ydd_w - k_p[h] * (y_w - y_p) - c_p[h] * (yd_w - yd_p)
+    return R
+
+
+def _moment(point: MonitorPoint, Us, Vs, As, shapes, element, contact) -> np.ndarray:
+    if len(point.sides) == 1:  # a beam end (pinned or free, rotation free): M = −EI w″ = 0 exactly; the
+        return np.zeros(Us.shape[0])  # end force would give only round-off (and Wilson-θ's residual)
+    sides = []
+    for el, row, sign in point.sides:
+        f = _gather(Us, el.own) @ el.K_own[row]
+        if Vs is not None:
+            f = f + _gather(Vs, el.own) @ el.C_own[row] + _gather(As, el.own) @ el.M_own[row]
+        if el.partner is not None:
+            f = f + _gather(Us, el.partner) @ el.K_partner[row]
+            if Vs is not None:
+                f = f + _gather(Vs, el.partner) @ el.C_partner[row]
+        if el.running >= 0:
+            f = f - np.sum(np.where(element == el.running, shapes[:, :, 0, row] * contact, 0.0), axis=1)
+        sides.append(sign * f)
+    return np.mean(sides, axis=0)

@@ -1,0 +1,349 @@
+"""The Woodbury (fast) solution path: a constant factorisation plus a low-rank update per step.
+
+Of the effective matrix A(t) = K(t) + c0 M(t) + c1 C(t) of eq. (1) only
+the terms of the wheels change with time.  Split the DOFs into structure (s)
+and vehicles (v):
+
+    A_ss(t) = A_ss0 + Σ_h N_hᵀ g_hᵀ          (eqs. 12–14: M_rr2, C_rr1, K_rr2)
+    A_sv(t) = −Σ_h κ_h N_hᵀ b_hᵀ             (eqs. 22, 24: K_rv + c1 C_rv)
+    A_vs(t) = −Σ_h b_h e_hᵀ                  (eqs. 21, 23: K_vr + c1 C_vr)
+    A_vv    = K_vv + c0 M_vv + c1 C_vv       (constant)
+
+with, for wheel h at speed v and acceleration a, N_h its shape-function row,
+b_h its point on the bogie (1 at y_t, ∓L_t at θ_t), κ_h = k_p + c1 c_p,
+g_h = (k_p + c0 m_w + c1 c_p) N + (c_p v + m_w a + 2 c1 m_w v) N′ + m_w v² N″
+and e_h = κ_h N + c_p v N′.  Eliminating the vehicles (x_v = A_vv⁻¹(r_v −
+A_vs x_s)) leaves
+
+    A_ss0 x_s + Σ_h N_hᵀ z_h = r_s + Σ_h κ_h N_hᵀ b_hᵀ A_vv⁻¹ r_v,
+    z_h = g_h·x_s − Σ_k D_hk e_k·x_s,     D_hk = κ_h b_hᵀ A_vv⁻¹ b_k,
+
+a rank-W update (W wheels on the track) of the constant, banded A_ss0.  Per
+speed, A_ss0 is factorised once (banded Cholesky, DOFs numbered by station
+so the band is narrow) and the rows of A_ss0⁻¹ at the running DOFs are
+tabulated (memory: running DOFs × structure DOFs); per step, Woodbury's
+identity costs one banded solve, a combination of W tabulated rows and one
+W×W solve.  The step loop is compiled with numba.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+from numba import njit
+
+from solver.model import Model
+from solver.model.irregularity import Irregularity, smooth
+from solver.model.kinematics import Motion, wheel_shapes
+from solver.solve.direct import initial_acceleration
+from solver.solve.integrators import StepRule, advance, history_vectors
+from solver.solve.states import StateHistory
+
+
+def banded_upper(A: sp.spmatrix) -> tuple[np.ndarray, int]:
+    """Upper banded storage ``ab[u + i − j, j] = A[i, j]`` (i ≤ j) of a symmetric matrix, and u."""
+    A = A.tocoo()
+    upper = A.col >= A.row
+    i, j, x = A.row[upper], A.col[upper], A.data[upper]
+    u = int((j - i).max()) if i.size else 0
+    ab = np.zeros((u + 1, A.shape[0]))
+    np.add.at(ab, (u + i - j, j), x)
+    return ab, u
+
+
+def banded_factor(A: sp.spmatrix) -> tuple[np.ndarray, int, np.ndarray]:
+    """Cholesky factor U (A = UᵀU) of a symmetric positive definite banded matrix, stored by rows for
+    :func:`banded_solve`: ``F[i, k] = U[i, i + k]`` (k = 0..u) with the reciprocal pivot ``F[i, 0] = 1/U[i, i]``.
+    Returns (F, u, cb) with ``cb`` LAPACK's upper banded layout ``cb[u + i − j, j] = U[i, j]``."""
+    ab, u = banded_upper(A)
+    cb = scipy.linalg.cholesky_banded(ab, lower=False)
+    n = cb.shape[1]
+    F = np.zeros((n, u + 1))
+    for k in range(u + 1):
+        F[: n - k, k] = cb[u - k, k:]
+    F[:, 0] = 1.0 / F[:, 0]
+    return F, u, cb
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def banded_solve(F: np.ndarray, u: int, b: np.ndarray, x: np.ndarray) -> None:
+    """Solve Uᵀ U x = b with the row-stored banded Cholesky factor ``F`` of :func:`banded_factor`.
+
+    ``F`` rows near the end are zero-padded, so every inner loop runs exactly u times (vectorisable)
+    over a work vector with u trailing zeros.
+    """
+    n = b.size
+    y = np.zeros(n + u)
+    y[:n] = b
+    for i in range(n):  # Uᵀ y = b by rows of U: y_i is final, push it into the next u entries
+        yi = y[i] * F[i, 0]
+        y[i] = yi
+        for k in range(1, u + 1):
+            y[i + k] -= F[i, k] * yi
+    for i in range(n - 1, -1, -1):  # U x = y
+        s = y[i]
+        for k in range(1, u + 1):
+            s -= F[i, k] * y[i + k]
+        y[i] = s * F[i, 0]
+    x[:] = y[:n]
+
+
+@njit(cache=True)
+def dense_solve(A: np.ndarray, b: np.ndarray) -> None:
+    """Solve A x = b in place (x overwrites b, A is destroyed): Gaussian elimination, partial pivoting."""
+    n = b.size
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > abs(A[p, k]):
+                p = i
+        if p != k:
+            for j in range(n):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+            b[k], b[p] = b[p], b[k]
+        for i in range(k + 1, n):
+            f = A[i, k] / A[k, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+                b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= A[i, j] * b[j]
+        b[i] = s / A[i, i]
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def band_product(MB: np.ndarray, CB: np.ndarray, u: int, hM: np.ndarray, hC: np.ndarray, out: np.ndarray) -> None:
+    """out = M hM + C hC for M, C in full band storage ``B[i, k] = X[i, i − u + k]`` (zero outside X)."""
+    n = out.size
+    pM, pC = np.zeros(n + 2 * u), np.zeros(n + 2 * u)  # inputs padded with u zeros at both ends
+    pM[u:u + n] = hM
+    pC[u:u + n] = hC
+    for i in range(n):
+        s = 0.0
+        for k in range(2 * u + 1):
+            s += MB[i, k] * pM[i + k] + CB[i, k] * pC[i + k]
+        out[i] = s
+
+
+@njit(cache=True)
+def _dot_dofs(row, dofs, x):
+    s = 0.0
+    for k in range(4):
+        if dofs[k] >= 0:
+            s += row[k] * x[dofs[k]]
+    return s
+
+
+@njit(cache=True)
+def _scatter_dofs(value, row, dofs, x):
+    for k in range(4):
+        if dofs[k] >= 0:
+            x[dofs[k]] += value * row[k]
+
+
+@njit(cache=True)
+def _block_product(blocks, x, out):
+    """out = blockdiag(blocks) x for (n_blocks, 6, 6) vehicle blocks."""
+    for j in range(blocks.shape[0]):
+        for p in range(6):
+            s = 0.0
+            for q in range(6):
+                s += blocks[j, p, q] * x[6 * j + q]
+            out[6 * j + p] = s
+
+
+@njit(cache=True, fastmath=True)
+def _influence_rows(Zfull, run_index, dofs, N, out):
+    """out = A_ss0⁻¹ Nᵀ for a wheel on DOFs ``dofs`` with shape row N (uses the symmetry of A_ss0)."""
+    out[:] = 0.0
+    for q in range(4):
+        if dofs[q] >= 0:
+            row = Zfull[run_index[dofs[q]]]
+            w = N[q]
+            for i in range(out.size):
+                out[i] += w * row[i]
+
+
+@njit(cache=True)
+def _march(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
+           Mv, Cv, Av_inv, wheel_block, load, m_w, k_p, c_p, bogie_y, bogie_th, arm,
+           Binv, D, irr, has_irr, a0, U, V, A):
+    """The step loop (module docstring): u, u̇, ü of every step into U, V, A (rows 0..n_steps)."""
+    n = a0.size
+    n_v = n - n_s
+    W = offset.size
+    n_el = running_dofs.shape[0]
+    u, v, a = np.zeros(n), np.zeros(n), a0.copy()
+    hM, hC, u_eq = np.zeros(n), np.zeros(n), np.zeros(n)
+    r_s, r_v, w_v = np.zeros(n_s), np.zeros(n_v), np.zeros(n_v)
+    shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
+    g, e = np.zeros((W, 4)), np.zeros((W, 4))
+    on = np.zeros(W, dtype=np.int64)
+    ZN = np.zeros((W, n_s))
+    c0, c1 = c[4], c[5]
+    U[0], V[0], A[0] = u, v, a
+    for k in range(n_steps):
+        t_eq = (k + c[1]) * c[0]
+        x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
+        speed = v0 + accel * t_eq
+        wheel_shapes(x_lead, offset, l, n_el, shapes, element)
+        history_vectors(c, u, v, a, hM, hC)
+        band_product(MB, CB, bw, hM[:n_s], hC[:n_s], r_s)
+        if n_v > 0:
+            _block_product(Mv, hM[n_s:], r_v)
+            _block_product(Cv, hC[n_s:], w_v)
+            r_v += w_v
+        # wheel terms of the RHS (eqs. 12–14, 21–24, 26–28) and of g_h, e_h
+        n_on = 0
+        for h in range(W):
+            if element[h] < 0:
+                continue
+            on[n_on] = h
+            n_on += 1
+            d = running_dofs[element[h]]
+            N, N1, N2 = shapes[h, 0], shapes[h, 1], shapes[h, 2]
+            r0, r1, r2 = (irr[k, h, 0], irr[k, h, 1], irr[k, h, 2]) if has_irr else (0.0, 0.0, 0.0)
+            NhC = _dot_dofs(N, d, hC)
+            coef = (load[h] + m_w[h] * _dot_dofs(N, d, hM) + c_p[h] * NhC + 2 * m_w[h] * speed * _dot_dofs(N1, d, hC)
+                    - k_p[h] * r0 - (c_p[h] * speed + m_w[h] * accel) * r1 - m_w[h] * speed * speed * r2)
+            kappa = k_p[h] + c1 * c_p[h]
+            for q in range(4):
+                g[h, q] = ((k_p[h] + c0 * m_w[h] + c1 * c_p[h]) * N[q]
+                           + (c_p[h] * speed + m_w[h] * accel + 2 * c1 * m_w[h] * speed) * N1[q]
+                           + m_w[h] * speed * speed * N2[q])
+                e[h, q] = kappa * N[q] + c_p[h] * speed * N1[q]
+            if n_v > 0 and bogie_y[h] >= 0:  # a wheel with a bogie (not a bare axle force)
+                iy, it = bogie_y[h], bogie_th[h]
+                coef -= c_p[h] * (hC[n_s + iy] + arm[h] * hC[n_s + it])
+                fv = -c_p[h] * NhC + k_p[h] * r0 + c_p[h] * speed * r1  # C_vr hC_s + F_v
+                r_v[iy] += fv
+                r_v[it] += arm[h] * fv
+            _scatter_dofs(coef, N, d, r_s)
+        if n_v > 0:  # condense the vehicles: r̃_s = r_s + Σ κ_h N_hᵀ b_hᵀ A_vv⁻¹ r_v
+            _block_product(Av_inv, r_v, w_v)
+            for i in range(n_on):
+                h = on[i]
+                if bogie_y[h] >= 0:
+                    _scatter_dofs((k_p[h] + c1 * c_p[h]) * (w_v[bogie_y[h]] + arm[h] * w_v[bogie_th[h]]),
+                                  shapes[h, 0], running_dofs[element[h]], r_s)
+        banded_solve(cb, bw, r_s, u_eq[:n_s])
+        if n_v > 0 and n_on > 0:  # Woodbury: (I + Q A⁻¹P) z = Q y0, x_s = y0 − A⁻¹P z
+            x_s = u_eq[:n_s]
+            for i in range(n_on):
+                h = on[i]
+                _influence_rows(Zfull, run_index, running_dofs[element[h]], shapes[h, 0], ZN[i])
+            cap = np.eye(n_on)
+            T = np.zeros((n_on, n_on))
+            z = np.zeros(n_on)
+            ey = np.zeros(n_on)
+            for i in range(n_on):
+                h = on[i]
+                d = running_dofs[element[h]]
+                z[i] = _dot_dofs(g[h], d, x_s)
+                ey[i] = _dot_dofs(e[h], d, x_s)
+                for j in range(n_on):
+                    cap[i, j] += _dot_dofs(g[h], d, ZN[j])
+                    T[i, j] = _dot_dofs(e[h], d, ZN[j])
+            for i in range(n_on):
+                for m in range(n_on):
+                    dim = D[on[i], on[m]]
+                    if dim != 0.0:
+                        z[i] -= dim * ey[m]
+                        for j in range(n_on):
+                            cap[i, j] -= dim * T[m, j]
+            dense_solve(cap, z)
+            for i in range(n_on):
+                x_s -= z[i] * ZN[i]
+            u_eq[n_s:] = w_v  # x_v = A_vv⁻¹ r_v + Σ_h A_vv⁻¹ b_h (e_h·x_s)
+            for i in range(n_on):
+                h = on[i]
+                j = wheel_block[h]
+                if j < 0:
+                    continue
+                ex = _dot_dofs(e[h], running_dofs[element[h]], x_s)
+                for p in range(6):
+                    u_eq[n_s + 6 * j + p] += Binv[h, p] * ex
+        elif n_v > 0:
+            u_eq[n_s:] = w_v
+        advance(c, u, v, a, u_eq)
+        U[k + 1], V[k + 1], A[k + 1] = u, v, a
+
+
+class SpeedFactors:
+    """What the kernel needs that depends on Δt (one per speed): the banded factor of A_ss0, the rows
+    of A_ss0⁻¹ at the running DOFs, and the condensed vehicle terms A_vv⁻¹, A_vv⁻¹ b_h and D_hk."""
+
+    def __init__(self, model: Model, rule: StepRule):
+        c = rule.coefficients
+        c0, c1 = c[4], c[5]
+        A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
+        self.cholesky, self.bandwidth, lapack_factor = banded_factor(A_ss0)
+        running = np.unique(model.running_dofs[model.running_dofs >= 0])
+        self.run_index = np.full(model.n_structure, -1, dtype=np.int64)
+        self.run_index[running] = np.arange(running.size)
+        veh = model.vehicles
+        has_veh = veh.n_dof > 0
+        self.Zfull = _inverse_rows(lapack_factor, running) if has_veh else np.zeros((1, model.n_structure))
+        self.Mv, self.Cv = veh.blocks_M, veh.blocks_C
+        self.Av_inv = np.linalg.inv(veh.blocks_K + c0 * veh.blocks_M + c1 * veh.blocks_C) if has_veh else self.Mv
+        W = veh.n_wheels
+        self.wheel_block = veh.wheel_block  # the vehicle block of each wheel, −1 without one
+        self.Binv = np.zeros((W, 6))
+        self.D = np.zeros((W, W))
+        if has_veh:
+            B = np.zeros((veh.n_dof, W))  # columns b_h: 1 at y_t, ∓L_t at θ_t (none for bare axle forces)
+            sprung = np.flatnonzero(veh.bogie_y >= 0)
+            B[veh.bogie_y[sprung], sprung] = 1.0
+            B[veh.bogie_theta[sprung], sprung] = veh.arm[sprung]
+            Binv = np.concatenate([self.Av_inv[j] @ B[6 * j:6 * j + 6] for j in range(self.Av_inv.shape[0])])
+            for h in sprung:
+                j = self.wheel_block[h]
+                self.Binv[h] = Binv[6 * j:6 * j + 6, h]
+            self.D = (veh.k_p + c1 * veh.c_p)[:, None] * (B.T @ Binv)
+
+
+def _inverse_rows(cb: np.ndarray, dofs: np.ndarray, block: int = 256) -> np.ndarray:
+    """Rows ``dofs`` of A⁻¹ (len(dofs) × n, row-major) from A's banded Cholesky factor ``cb`` (LAPACK
+    layout), solving ``block`` columns at a time; A is symmetric, so rows are columns."""
+    n = cb.shape[1]
+    Z = np.empty((dofs.size, n))
+    for start in range(0, dofs.size, block):
+        cols = dofs[start:start + block]
+        E = np.zeros((n, cols.size))
+        E[cols, np.arange(cols.size)] = 1.0
+        Z[start:start + cols.size] = scipy.linalg.cho_solve_banded((cb, False), E).T
+    return Z
+
+
+def full_band(X: sp.spmatrix, u: int) -> np.ndarray:
+    """Full band storage ``B[i, k] = X[i, i − u + k]`` (k = 0..2u) of a matrix of half-bandwidth ≤ u."""
+    X = X.tocoo()
+    B = np.zeros((X.shape[0], 2 * u + 1))
+    np.add.at(B, (X.row, X.col - X.row + u), X.data)
+    return B
+
+
+def march_woodbury(model: Model, motion: Motion, rule: StepRule, n_steps: int,
+                     irregularity: Irregularity = smooth) -> StateHistory:
+    """Integrate eq. (1) with the constant factorisation and a rank-W update per step."""
+    f = SpeedFactors(model, rule)
+    veh = model.vehicles
+    history = StateHistory.empty(n_steps, model.n_dof, rule.dt)
+    has_irr = irregularity is not smooth
+    if has_irr:
+        t_eq = (np.arange(n_steps) + rule.tau) * rule.dt
+        irr = np.stack(irregularity(motion.position(t_eq)[:, None] + veh.offset[None, :]), axis=-1)
+    else:
+        irr = np.zeros((1, veh.n_wheels, 3))
+    MB, CB = model.cached(f"mass_damping_band_{f.bandwidth}",
+                          lambda: (full_band(model.M_s, f.bandwidth), full_band(model.C_s, f.bandwidth)))
+    _march(rule.coefficients, n_steps, motion.v0, motion.a, veh.offset, model.l, model.running_dofs,
+           model.n_structure, MB, CB, f.cholesky, f.bandwidth, f.Zfull, f.run_index,
+           f.Mv, f.Cv, f.Av_inv, f.wheel_block, veh.load, veh.m_w, veh.k_p, veh.c_p, veh.bogie_y, veh.bogie_theta,
+           veh.arm, f.Binv, f.D, irr, has_irr, initial_acceleration(model, motion, irregularity),
+           history.U, history.V, history.A)
+    return history
