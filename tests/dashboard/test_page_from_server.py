@@ -58,6 +58,17 @@ def test_the_figures_and_trains_offered_are_the_servers(service, job, page):
     expect(page.locator("#f-train-library")).to_have_value("HSLM-A10")
     options = page.eval_on_selector_all("#f-train-library option", "os => os.map(o => o.value)")
     assert options == trains and "HSLM-A1" in options and "lou2007-table1" in options
+
+    # a list of trains, as the API gives a case back: one is edited in the form, several in the JSON
+    del case["train"]
+    case["trains"] = [{"library": "HSLM-A3"}]
+    page.fill("#case-json", json.dumps(case))
+    expect(page.locator("#f-trains-0-library")).to_have_value("HSLM-A3")
+    page.select_option("#f-trains-0-library", "HSLM-A4")
+    assert json.loads(page.input_value("#case-json"))["trains"] == [{"library": "HSLM-A4"}]
+    case["trains"] = [{"library": "HSLM-A3"}, {"library": "HSLM-A5"}]
+    page.fill("#case-json", json.dumps(case))
+    expect(page.locator("#form-fields fieldset").nth(1)).to_contain_text("2 trains")
     assert_clean(page)
 
 

@@ -50,38 +50,61 @@ function formGroups(caseDoc) {
   ];
 }
 
+/** Where the case's one train is: ``train`` as a case is given, ``trains[0]`` as the API gives it back
+ * (after parsing the trains are a list); null for several trains (an envelope over them). */
+export function trainPath(caseDoc) {
+  const trains = caseDoc && !caseDoc.train && caseDoc.trains;
+  if (!Array.isArray(trains)) return ["train"];
+  return trains.length === 1 ? ["trains", 0] : null;
+}
+
 /** A case's train is n copies of its vehicle ({n_vehicles, Ld}), a named load model ({library}) or a
- * consist ({vehicles: [...]}); the form edits the first two, a consist is edited in the JSON. */
+ * consist ({vehicles: [...]}); the form edits the first two, a consist (and a list of several trains)
+ * is edited in the JSON. */
 export function trainForm(caseDoc) {
-  const train = caseDoc && caseDoc.train;
+  const path = trainPath(caseDoc);
+  if (!path) return "several";
+  const train = getPath(caseDoc, path);
   if (train && typeof train === "object" && "library" in train) return "library";
   if (train && typeof train === "object" && "vehicles" in train) return "consist";
   return "uniform";
 }
 
+/** The case's one train (null for several). */
+export function theTrain(caseDoc) {
+  const path = trainPath(caseDoc);
+  return path ? getPath(caseDoc, path) : null;
+}
+
 function trainGroup(caseDoc) {
   const form = trainForm(caseDoc);
+  const at = trainPath(caseDoc);
+  if (form === "several") {
+    const note = `${caseDoc.trains.length} trains, one after the other over the same bridges (an envelope): `
+               + "edit them in the case JSON.";
+    return { legend: "Trains", cols: 1, note, fields: [] };
+  }
   if (form === "library") {
     return {
       legend: "Train (a load model)", cols: 2, fields: [
-        { path: ["train", "library"], label: "Load model", type: SELECT, wide: true,
+        { path: [...at, "library"], label: "Load model", type: SELECT, wide: true,
           options: config.trains.map((t) => [t.name, t.label]) },
-        { path: ["train", "model"], label: "Vehicle model", type: SELECT, optional: true,
+        { path: [...at, "model"], label: "Vehicle model", type: SELECT, optional: true,
           options: [["", "(default)"], ...VEHICLE_MODELS] },
-        { path: ["train", "n_vehicles"], label: "Vehicles", unit: "–", type: INT, optional: true },
+        { path: [...at, "n_vehicles"], label: "Vehicles", unit: "–", type: INT, optional: true },
       ],
     };
   }
   if (form === "consist") {
-    const n = (caseDoc.train.vehicles || []).reduce((sum, v) => sum + (Number(v && v.count) || 1), 0);
+    const n = (theTrain(caseDoc).vehicles || []).reduce((sum, v) => sum + (Number(v && v.count) || 1), 0);
     const note = `${n} vehicles in running order, each its own: edit them in the case JSON.`;
     return { legend: "Train (a consist)", cols: 1, note, fields: [] };
   }
   return {
     legend: "Train", cols: 2, fields: [
       { path: ["vehicle", "model"], label: "Vehicle model", type: SELECT, options: VEHICLE_MODELS, wide: true },
-      { path: ["train", "n_vehicles"], label: "Vehicles", unit: "–", type: INT },
-      { path: ["train", "Ld"], label: "Ld", unit: "m", type: NUMBER,
+      { path: [...at, "n_vehicles"], label: "Vehicles", unit: "–", type: INT },
+      { path: [...at, "Ld"], label: "Ld", unit: "m", type: NUMBER,
         title: "rear bogie centre of a vehicle to the front bogie centre of the next "
                + "(vehicle length d = L1 + L2 + Ld)" },
     ],
@@ -135,7 +158,11 @@ function localProblem(field, value) {
 const formInputs = [];  // {field, input, wrap, error, kmh}
 let formShape = "";
 
-function shapeOf(caseDoc) { return formGroups(caseDoc).map((g) => g.legend + (g.note || "")).join("|"); }
+/** What the form looks like for a case (its groups and the places of their fields): a new look, a new form. */
+function shapeOf(caseDoc) {
+  const look = (g) => [g.legend, g.note || "", ...g.fields.map((f) => f.path.join("."))].join(",");
+  return formGroups(caseDoc).map(look).join("|");
+}
 
 function fieldInput(field, id) {
   if (field.type === SELECT) {

@@ -5,7 +5,7 @@
 import { $, el, saveBlob, setOptions, toast } from "./dom.js";
 import { api } from "./api.js";
 import { quantity } from "./config.js";
-import { trainForm } from "./caseform.js";
+import { theTrain, trainForm } from "./caseform.js";
 import { renderChecks } from "./checks.js";
 import { caseName, documentOf, ensureCase, figuresOf, partialQuery, progressText } from "./data.js";
 import { fmt, kmh, shortId, speedRangeText, when } from "./format.js";
@@ -94,18 +94,20 @@ function figureData(doc, figure) {
 /** The vehicle length d = L1 + L2 + Ld of the case's train, or why there is none. */
 function vehicleLength(caseDoc) {
   const form = trainForm(caseDoc);
+  if (form === "several") return { why: "the case runs several trains" };
+  const train = theTrain(caseDoc);
   if (form === "library") {
-    return { why: `the train is the load model ${caseDoc.train.library}, whose lengths the case does not give` };
+    return { why: `the train is the load model ${train.library}, whose lengths the case does not give` };
   }
   const parts = [];
   if (form === "consist") {
-    const vehicles = caseDoc.train.vehicles || [];
+    const vehicles = train.vehicles || [];
     vehicles.forEach((v, k) => {
       const next = (v && v.count > 1) || k + 1 < vehicles.length;
       if (next && v && v.geometry) parts.push([v.geometry.L1, v.geometry.L2, v.Ld]);
     });
-  } else if (caseDoc && caseDoc.vehicle && caseDoc.vehicle.geometry && caseDoc.train) {
-    parts.push([caseDoc.vehicle.geometry.L1, caseDoc.vehicle.geometry.L2, caseDoc.train.Ld]);
+  } else if (caseDoc && caseDoc.vehicle && caseDoc.vehicle.geometry && train) {
+    parts.push([caseDoc.vehicle.geometry.L1, caseDoc.vehicle.geometry.L2, train.Ld]);
   }
   const lengths = parts.filter((p) => p.every(Number.isFinite))
     .map(([L1, L2, Ld]) => ({ L1, L2, Ld, d: L1 + L2 + Ld }));
