@@ -15,6 +15,8 @@ from app.api.main import api_router
 from app.core import db
 from app.core.config import get_settings
 from app.models import JobCreate
+from app.service.errors import Refused
+from app.service.reaper import Reaper
 from solver.case import json_path
 
 log = logging.getLogger("ttbi.api")
@@ -66,6 +68,10 @@ def _case_error(_request: Request, exc: solver.CaseError) -> JSONResponse:
                         status_code=422)
 
 
+def _refused(_request: Request, exc: Refused) -> JSONResponse:
+    return JSONResponse({"detail": exc.detail}, status_code=exc.status)
+
+
 def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
     errors = [{"loc": list(e["loc"]), "path": json_path(tuple(e["loc"])), "msg": e["msg"]} for e in exc.errors()]
     return _case_error(request, solver.CaseError(errors))
@@ -92,7 +98,6 @@ async def lifespan(app: FastAPI):
         log.info("access control on: %d bearer token(s) accepted", len(settings.tokens))
     else:
         log.warning("TTBI_API_TOKENS is not set: the API is open to anyone who can reach it")
-    from worker.reaper import Reaper
     Reaper.start_once(settings, name="api")
     yield
     Reaper.stop_all()
@@ -106,6 +111,7 @@ def create_app() -> FastAPI:
                   lifespan=lifespan)
     app.include_router(api_router)
     app.add_exception_handler(solver.CaseError, _case_error)
+    app.add_exception_handler(Refused, _refused)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
     app.openapi = lambda: _openapi(app)

@@ -16,11 +16,16 @@ file, a bad ``--speeds``), each problem printed to stderr as one line
 ``<json path>: <message>`` without a traceback; 1 when the output cannot be
 written.  Progress and messages go to stderr, results to files, one-line
 summaries to stdout.
+
+``validate``, ``sweep``, ``plot`` and ``study`` need only the base install
+(``pip install ttbi``); ``api`` and ``worker`` need the service extras and,
+without them, say so in one line and exit 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import sys
@@ -28,6 +33,8 @@ from pathlib import Path
 from typing import Callable, NamedTuple, Sequence
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: Modules of the ``service`` extra that ``ttbi api`` and ``ttbi worker`` import.
+SERVICE_MODULES = ("fastapi", "uvicorn", "pydantic_settings", "sqlalchemy", "celery", "redis")
 
 
 class InputError(Exception):
@@ -285,9 +292,9 @@ def configure_study(parser: argparse.ArgumentParser) -> None:
 
 
 def run_study(args: argparse.Namespace) -> int:
-    """One ``run_sweep`` per variant, then the overlays (app.core.studies)."""
+    """One ``run_sweep`` per variant, then the overlays (:mod:`solver.study`)."""
     import solver
-    from app.core import studies
+    from solver import study as studies
 
     try:
         study, variants = studies.expand(json.loads(_read_bytes(args.study)))
@@ -325,8 +332,19 @@ def configure_api(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", type=_positive_int, help="port (default TTBI_API_PORT, 8000)")
 
 
+def _without_service_extras(command: str) -> bool:
+    """True (after one line saying what to install) when a module of the service extra is missing."""
+    missing = [name for name in SERVICE_MODULES if importlib.util.find_spec(name) is None]
+    if missing:
+        print(f"ttbi {command} needs the service extras ({', '.join(missing)} not installed): "
+              f"pip install 'ttbi[service]'", file=sys.stderr)
+    return bool(missing)
+
+
 def run_api(args: argparse.Namespace) -> int:
-    from app.cli import run_api as serve
+    if _without_service_extras("api"):
+        return EXIT_BAD_INPUT
+    from app.cli import run_api as serve  # the service extras, imported only for this command
     serve(args.host, args.port)
     return EXIT_OK
 
@@ -337,7 +355,9 @@ def configure_worker(parser: argparse.ArgumentParser) -> None:
 
 
 def run_worker(args: argparse.Namespace) -> int:
-    from worker.cli import run_worker as work
+    if _without_service_extras("worker"):
+        return EXIT_BAD_INPUT
+    from worker.cli import run_worker as work  # the service extras, imported only for this command
     work(args.concurrency)
     return EXIT_OK
 

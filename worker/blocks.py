@@ -1,4 +1,4 @@
-"""The body of a block task, a plain function that tests call without a broker.
+"""The block task as a plain function (testable without a broker).
 
 A block leases itself in the store (:func:`app.core.store.claim_block`),
 checks the job's status at the start and between speeds, stores every speed
@@ -6,6 +6,8 @@ as it finishes (an upsert that also renews the lease), and marks itself done;
 the job succeeds once every speed is stored.  A solve that raises fails the
 job at once with the reason; errors of the store propagate, so the lease runs
 out and the reaper sends the block again (a bounded number of times).
+
+Models come from the process's model cache (:func:`app.core.cache.model_of`).
 """
 
 from __future__ import annotations
@@ -13,40 +15,26 @@ from __future__ import annotations
 import logging
 import os
 import socket
-from collections import OrderedDict
 from typing import Callable
 
 import solver
-from app.core import store
+from app.core import cache, store
 from app.core.config import Settings
 from app.core.db import CaseRow, session_scope
 from solver.envelope import train_cases
 
 log = logging.getLogger(__name__)
 
-MODEL_CACHE_SIZE = 8
-_models: OrderedDict[tuple[str, int], tuple[solver.Case, solver.Model]] = OrderedDict()
 
-
-def forget_models() -> None:
-    _models.clear()
-
-
-def model_for(settings: Settings, case_id: str, train: int = 0) -> solver.Model:
-    """The speed-independent model of a stored case, built once per process; of a case with several
-    trains, the model of its ``train``-th one (:func:`solver.envelope.train_cases`)."""
-    key = (case_id, train)
-    if key not in _models:
+def model_for(settings: Settings, case_id: str, train: int) -> solver.Model:
+    """The speed-independent model of a stored case; of a case with several trains, the model of its
+    ``train``-th one (:func:`solver.envelope.train_cases`)."""
+    def document() -> dict:
         with session_scope(settings) as session:
-            document = session.get(CaseRow, case_id).document
-        case = solver.parse_case(document)
-        if case.trains is not None:
-            case = train_cases(case)[train][1]
-        _models[key] = (case, solver.build_model(case))
-        while len(_models) > MODEL_CACHE_SIZE:
-            _models.popitem(last=False)
-    _models.move_to_end(key)
-    return _models[key][1]
+            return session.get(CaseRow, case_id).document
+
+    case = cache.stored_case(case_id, document)
+    return cache.model_of(case if case.trains is None else train_cases(case)[train][1])
 
 
 def owner_name() -> str:
@@ -68,10 +56,9 @@ def run_block(settings: Settings, block_id: int, task_id: str,
         log.info("block %s not run: %s", block_id, claim)
         return f"skipped: {claim}"
     label = f"block {claim.index} of job {claim.job_id}"
-    for speed_index, speed in claim.todo:
+    for speed_index, train, speed in claim.todo:
         try:
-            model = model_for(settings, claim.case_id, speed_index // claim.n_speeds)
-            result = solve(model, speed)
+            result = solve(model_for(settings, claim.case_id, train), speed)
         except (Exception, *stop_errors) as exc:  # a failed solve fails the job, with the reason
             reason = f"the solver failed at {speed:g} m/s: {type(exc).__name__}: {exc}"
             if isinstance(exc, stop_errors):

@@ -5,8 +5,9 @@ from __future__ import annotations
 from celery.exceptions import SoftTimeLimitExceeded
 
 from app.core.config import get_settings
+from app.core.queue import TASK_RUN_BLOCK
 from worker import blocks
-from worker.celery_app import TASK_RUN_BLOCK, celery_app
+from worker.celery_app import celery_app
 
 
 @celery_app.task(name=TASK_RUN_BLOCK, bind=True, ignore_result=True, acks_late=True, reject_on_worker_lost=True)

@@ -1,4 +1,9 @@
-"""Dependencies of the routes, named once as ``Annotated`` aliases."""
+"""Dependencies of the routes, named once as ``Annotated`` aliases, and what several routes declare alike.
+
+The request bodies are parsed here by their request models: ``CaseRequest`` (:func:`solver.parse_case`) and
+``JobRequest`` (:meth:`app.models.JobCreate.parse`), each raising a :class:`solver.CaseError` (422) with
+every problem; ``JsonBody`` is the body as JSON (its hash keys idempotent requests).
+"""
 
 from __future__ import annotations
 
@@ -7,12 +12,13 @@ import hmac
 import json
 from typing import Annotated, Any, Iterator
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, HTTPException, Query, Request
 from sqlalchemy.orm import Session
 
 from app.core.config import Settings, get_settings
 from app.core.db import session_scope
-from solver import CaseError
+from app.models import ErrorPublic, JobCreate
+from solver import Case, CaseError, parse_case
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 
@@ -66,3 +72,22 @@ async def json_body(request: Request) -> Any:
 
 
 JsonBody = Annotated[Any, Depends(json_body)]
+
+
+def case_request(body: JsonBody, _owner: OwnerDep) -> Case:
+    """The body as a case (malformed JSON is refused first, then a caller without a valid token)."""
+    return parse_case(body)
+
+
+def job_request(body: JsonBody, _owner: OwnerDep) -> JobCreate:
+    """The body as a job request (malformed JSON is refused first, then a caller without a valid token)."""
+    return JobCreate.parse(body)
+
+
+CaseRequest = Annotated[Case, Depends(case_request)]
+JobRequest = Annotated[JobCreate, Depends(job_request)]
+
+Partial = Annotated[bool, Query(description="While the job runs (or after it failed or was cancelled): "
+                                            "the speeds stored so far, instead of 409")]
+#: The error responses of the routes that read a job's results.
+RESULT_ERRORS = {404: {"model": ErrorPublic}, 409: {"model": ErrorPublic, "description": "The job is not finished"}}

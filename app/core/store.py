@@ -12,12 +12,16 @@ Rules kept here:
 * A block is leased to one delivery (its Celery task id) at a time; the lease
   is renewed after every speed and holds only while the block is ``running``
   under that task id.
+* A job over T trains (an envelope) and S speeds has T·S speed indices: ``k = t·S + j`` is
+  train ``t`` at speed ``j``.  The blocks run speed indices; what a worker solves (:class:`Todo`)
+  and what the results read (:func:`stored_by_train`) come split into train and speed from here.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from datetime import datetime, timedelta
+from typing import NamedTuple
 
 from sqlalchemy import and_, case, func, or_, select, update
 from sqlalchemy.dialects import postgresql, sqlite
@@ -29,6 +33,11 @@ from app.core.db import (ACTIVE, CANCELLED, DONE, FAILED, PENDING, QUEUED, RUNNI
 
 
 # --- cases and jobs --------------------------------------------------------------
+
+def _train_and_speed(k: int, n_speeds: int) -> tuple[int, int]:
+    """Speed index ``k = t·S + j`` of a job of ``S = n_speeds`` speeds → ``(t, j)``: train ``t`` at speed ``j``."""
+    return divmod(k, n_speeds)
+
 
 def add_case(session: Session, document: dict, owner: str | None) -> CaseRow:
     row = CaseRow(document=document, name=document["name"], owner=owner, created_at=utcnow())
@@ -96,11 +105,16 @@ def progress(session: Session, job_ids: list[str]) -> dict[str, int]:
     return {j: counts.get(j, 0) for j in job_ids}
 
 
-def stored_indexed(session: Session, job_id: str) -> list[tuple[int, dict]]:
-    """(speed index, result) of the stored speeds, by index."""
+def stored_by_train(session: Session, job: JobRow) -> list[dict[int, dict]]:
+    """Per train of the job (one unless it is an envelope over trains) its stored results by speed position
+    ``j`` (the speed ``job.speeds[j]``)."""
     rows = session.execute(select(SpeedResultRow.speed_index, SpeedResultRow.result)
-                           .where(SpeedResultRow.job_id == job_id).order_by(SpeedResultRow.speed_index))
-    return [(k, r) for k, r in rows.all()]
+                           .where(SpeedResultRow.job_id == job.id).order_by(SpeedResultRow.speed_index))
+    out: list[dict[int, dict]] = [{} for _ in range(job.total // len(job.speeds))]
+    for k, result in rows.all():
+        t, j = _train_and_speed(k, len(job.speeds))
+        out[t][j] = result
+    return out
 
 
 def set_status(session: Session, job_id: str, status: str, error: str | None = None) -> bool:
@@ -180,6 +194,15 @@ def unsent_blocks(session: Session, job_id: str) -> list[int]:
 
 # --- the lease of a block --------------------------------------------------------
 
+class Todo(NamedTuple):
+    """A speed of a block still to solve: the job's speed index, the train that runs (0 unless the job is an
+    envelope over trains) and the speed [m/s]."""
+
+    index: int
+    train: int
+    speed: float
+
+
 @dataclass(frozen=True)
 class Claim:
     """A block leased to one delivery: what to solve."""
@@ -188,14 +211,22 @@ class Claim:
     index: int
     job_id: str
     case_id: str
-    todo: list[tuple[int, float]]  # (speed index, speed) not stored yet
+    todo: list[Todo]  # the block's speeds not stored yet
     attempts: int
-    n_speeds: int = 1  # speeds per train: speed index k is train k // n_speeds (0 unless an envelope)
 
 
-def block_label(block: BlockRow, speeds: list[float]) -> str:
-    n = len(speeds)
-    return f"block {block.index} (speeds {speeds[block.lo % n]:g} to {speeds[(block.hi - 1) % n]:g} m/s)"
+def block_label(block: BlockRow, job: JobRow) -> str:
+    """``block 3 (speeds 58 to 72 m/s)``; of a job over several trains, the speeds of each train in the block:
+    ``block 3 (HSLM-A1 at speeds 96 to 98 m/s, HSLM-A2 at speeds 90 to 94 m/s)``."""
+    speeds: dict[int, list[float]] = {}
+    for k in range(block.lo, block.hi):
+        t, j = _train_and_speed(k, len(job.speeds))
+        speeds.setdefault(t, []).append(job.speeds[j])
+    ranges = {t: f"speeds {v[0]:g} to {v[-1]:g} m/s" for t, v in speeds.items()}
+    if "per_train" not in job.summary:
+        return f"block {block.index} ({ranges[0]})"
+    names = [train["name"] for train in job.summary["per_train"]]
+    return f"block {block.index} (" + ", ".join(f"{names[t]} at {r}" for t, r in ranges.items()) + ")"
 
 
 def claim_block(session: Session, block_id: int, task_id: str, owner: str, settings: Settings) -> Claim | str:
@@ -231,14 +262,14 @@ def claim_block(session: Session, block_id: int, task_id: str, owner: str, setti
     set_status(session, job.id, RUNNING)
     stored = set(session.scalars(select(SpeedResultRow.speed_index).where(
         SpeedResultRow.job_id == job.id, SpeedResultRow.speed_index >= block.lo, SpeedResultRow.speed_index < block.hi)))
-    n = len(job.speeds)
-    todo = [(i, job.speeds[i % n]) for i in range(block.lo, block.hi) if i not in stored]
-    return Claim(block_id, block.index, job.id, job.case_id, todo, block.attempts + 1, n)
+    todo = [Todo(k, t, job.speeds[j]) for k in range(block.lo, block.hi) if k not in stored
+            for t, j in [_train_and_speed(k, len(job.speeds))]]
+    return Claim(block_id, block.index, job.id, job.case_id, todo, block.attempts + 1)
 
 
 def give_up(session: Session, block: BlockRow, job: JobRow) -> None:
     """The block has used its attempts: it and its job fail, with the reason."""
-    reason = (f"{block_label(block, job.speeds)} was started {block.attempts} times without finishing: "
+    reason = (f"{block_label(block, job)} was started {block.attempts} times without finishing: "
               f"its worker process stopped each time (killed, out of memory, or lost)")
     block.state, block.error = FAILED, reason
     set_status(session, job.id, FAILED, reason)
@@ -267,9 +298,10 @@ def job_active(session: Session, job_id: str) -> bool:
 
 def record_speed(session: Session, claim: Claim, task_id: str, speed_index: int, speed: float,
                  result: dict) -> bool:
-    """Store one speed and renew the lease; False when the block should stop
-    (the job is no longer active, or the lease went to another delivery)."""
+    """Store one speed and renew the lease; False when the block should stop: the job is no longer active
+    (the block is then ``cancelled``, if this delivery still holds it), or the lease went to another delivery."""
     if not job_active(session, claim.job_id):
+        session.execute(update(BlockRow).where(_holds_lease(claim.block_id, task_id)).values(state=CANCELLED))
         return False
     renewed = session.execute(update(BlockRow).where(_holds_lease(claim.block_id, task_id))
                               .values(heartbeat_at=utcnow())).rowcount == 1

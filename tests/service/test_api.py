@@ -16,7 +16,7 @@ from sqlalchemy import func, select
 from app.core.config import Settings, get_settings
 from app.core.db import BlockRow, CaseRow, JobRow, session_scope
 from app.main import create_app
-from app.service import guard_cell, safe_csv
+from app.service.results import guard_cell, safe_csv
 from worker.blocks import run_block
 
 from .support import VERIFICATION, VERIFICATION_SPEEDS, free_port

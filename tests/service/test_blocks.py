@@ -12,7 +12,9 @@ import solver
 from app.core import store
 from app.core.config import Settings
 from app.core.db import BlockRow, JobRow, SpeedResultRow, create_schema, session_scope, utcnow
-from app.service import summary_of
+from app.core.cache import summary_of
+from app.service.jobs import plan
+from solver.envelope import train_cases
 from worker.blocks import run_block
 
 from .support import VERIFICATION
@@ -32,7 +34,7 @@ def settings(tmp_path) -> Settings:
 def job(settings) -> tuple[str, int]:
     """A job of one block of three speeds; returns (job id, block id)."""
     case = solver.parse_case(VERIFICATION)
-    summary, _ = summary_of(case)
+    summary = summary_of(case)
     with session_scope(settings, write=True) as session:
         row = store.add_case(session, case.model_dump(mode="json"), None)
         job = store.add_job(session, row, SPEEDS, summary, 1.0, settings.block_size, None)
@@ -97,13 +99,15 @@ def test_a_block_checks_the_job_between_speeds(settings, job):
 
     assert run_block(settings, block_id, "t1", solve=solve_then_cancel) == "stopped"
     assert results(settings, job_id) == [] and job_row(settings, job_id).status == "cancelled"
+    with session_scope(settings) as session:  # the stopped block lets go: nothing of the job is running
+        assert session.get(BlockRow, block_id).state == "cancelled"
 
 
 def test_lease_rules(settings, job):
     job_id, block_id = job
     with session_scope(settings, write=True) as session:
         claim = store.claim_block(session, block_id, "t1", "host:1", settings)
-        assert claim.attempts == 1 and [i for i, _ in claim.todo] == [0, 1, 2]
+        assert claim.attempts == 1 and [t.index for t in claim.todo] == [0, 1, 2]
         assert store.claim_block(session, block_id, "t2", "host:2", settings).startswith("block is running")
         assert store.claim_block(session, block_id, "t1", "host:3", settings).attempts == 2  # redelivered
     set_block(settings, block_id, heartbeat_at=utcnow() - timedelta(seconds=31))
@@ -149,3 +153,32 @@ def test_reaper_lock_is_held_by_one_at_a_time(settings):
         assert store.acquire_lock(session, "reaper", "api-1", ttl=5)  # renewed by its holder
         session.execute(update(store.LockRow).values(expires_at=utcnow() - timedelta(seconds=1)))
         assert store.acquire_lock(session, "reaper", "api-2", ttl=5)
+
+
+def test_an_envelope_block_runs_each_train_and_its_label_names_them(settings):
+    """Speed index t·S + j is train t at speed j: a block across the boundary of two trains solves each
+    train's model, and its label names each train with its speeds."""
+    trains = [{"library": "lou2007-table1", "model": "full"}, {"library": "lou2007-table1", "model": "moving_force"}]
+    case = solver.parse_case({**{k: v for k, v in VERIFICATION.items() if k not in ("vehicle", "train")},
+                              "name": "two trains", "trains": trains})
+    planned, _ = plan(case, [90.0, 91.0], settings)
+    with session_scope(settings, write=True) as session:
+        row = store.add_case(session, case.model_dump(mode="json"), None)
+        job = store.add_job(session, row, planned.speeds, planned.summary, planned.size, 3, None,
+                            trains=planned.trains)
+        first, second = [session.get(BlockRow, b) for b in store.unsent_blocks(session, job.id)]
+        assert store.block_label(first, job) == ("block 0 (lou2007-table1 at speeds 90 to 91 m/s, "
+                                                 "lou2007-table1#1 at speeds 90 to 90 m/s)")
+        assert store.block_label(second, job) == "block 1 (lou2007-table1#1 at speeds 91 to 91 m/s)"
+        claim = store.claim_block(session, first.id, "t1", "host:1", settings)
+        assert [tuple(t) for t in claim.todo] == [(0, 0, 90.0), (1, 0, 91.0), (2, 1, 90.0)]
+        block_ids = [first.id, second.id]
+    for block_id in block_ids:
+        assert run_block(settings, block_id, "t1") == "done"  # the claim above, delivered again
+    stored = dict(results(settings, job.id))
+    for k, (t, speed) in enumerate([(0, 90.0), (0, 91.0), (1, 90.0), (1, 91.0)]):
+        expected = solver.solve_speed(solver.build_model(train_cases(case)[t][1]), speed)
+        assert stored[k]["speed"] == speed
+        assert stored[k]["monitors"] == expected["monitors"], (k, t)  # the same solve, stored as JSON
+    assert stored[0]["monitors"] != stored[2]["monitors"]  # the two trains differ at 90 m/s
+    assert job_row(settings, job.id).status == "succeeded"

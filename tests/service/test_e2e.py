@@ -7,15 +7,14 @@ from __future__ import annotations
 
 import csv
 import io
-import time
 import xml.etree.ElementTree as ET
 from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import pytest
 
-from .support import (EX1, SHARED_REDIS, VERIFICATION, VERIFICATION_SPEEDS, Service, assert_same_results, reference,
-                      stored_speed_rows, wait_for)
+from .support import (EX1, SHARED_REDIS, VERIFICATION, VERIFICATION_SPEEDS, Service, assert_same_results,
+                      block_rows, reference, stored_speed_rows, wait_for)
 
 
 @pytest.fixture(scope="module")
@@ -81,10 +80,13 @@ def test_cancel_stops_a_running_job_and_stays_cancelled(service, database_url):
     wait_for(lambda: service.job(job["id"])["progress"]["done"] >= 1, 60, "the first speed")
     r = service.client.delete(f"/v1/jobs/{job['id']}")
     assert r.status_code == 202 and r.json()["status"] == "cancelled"
-    time.sleep(2.0)  # longer than a speed: running blocks see the status and stop
+    # a running block stores no speed after the cancel and lets go at its next speed (cancelled, or done if it
+    # had finished): once none runs, nothing can store a speed of the job any more
+    wait_for(lambda: all(b["state"] != "running" for b in block_rows(database_url, job["id"])), 60,
+             "the running blocks to stop")
     count = len(stored_speed_rows(database_url, job["id"]))
-    time.sleep(1.5)
-    assert len(stored_speed_rows(database_url, job["id"])) == count < 96
+    assert 1 <= count < 96
+    assert {b["state"] for b in block_rows(database_url, job["id"])} <= {"cancelled", "done"}
     after = service.job(job["id"])
     assert after["status"] == "cancelled" and after["finished_at"]
     assert service.client.delete(f"/v1/jobs/{job['id']}").status_code == 202  # cancelling again: no change

@@ -11,7 +11,7 @@ import xml.etree.ElementTree as ET
 from sqlalchemy import func, select
 
 import solver
-from app.core import studies
+from solver import study as studies
 from app.core.config import get_settings
 from app.core.db import CaseRow, JobRow, StudyJobRow, StudyRow, session_scope
 from conftest import case_dict
@@ -178,7 +178,7 @@ def test_cli_study_writes_each_variant_and_the_overlays(tmp_path):
 
 
 def test_setters_and_the_aggregated_status():
-    from app.api.routes.studies import aggregate
+    from app.service.studies import aggregate
 
     doc = {"bridges": [{"spans": [30.0], "E": 1.0}], "track": None, "vehicle": {"model": "full"}}
     assert studies.apply_set(doc, "bridges[-1].E", 2.0) is None and doc["bridges"][0]["E"] == 2.0

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException, Response
+from fastapi import APIRouter, Response
 
-from app import service
-from app.api.deps import JsonBody, OwnerDep, SessionDep, SettingsDep
+from app.api.deps import CaseRequest, OwnerDep, SessionDep, SettingsDep
 from app.core import store
 from app.core.db import CaseRow, session_scope
 from app.models import CasePublic, ErrorPublic
+from app.service.jobs import case_or_404
 
 router = APIRouter(prefix="/v1/cases", tags=["cases"])
 
@@ -22,9 +22,8 @@ def case_public(row: CaseRow) -> CasePublic:
 
 @router.post("", status_code=201, response_model=CasePublic, openapi_extra=CASE_BODY,
              responses={422: {"model": ErrorPublic, "description": "The case is not valid"}})
-def create_case(body: JsonBody, settings: SettingsDep, owner: OwnerDep, response: Response) -> CasePublic:
+def create_case(case: CaseRequest, settings: SettingsDep, owner: OwnerDep, response: Response) -> CasePublic:
     """Validate a case document (DESIGN.md section 4) and store it."""
-    case = service.parse_servable_case(body)
     with session_scope(settings, write=True) as session:
         row = store.add_case(session, case.model_dump(mode="json"), owner)
     response.headers["Location"] = f"/v1/cases/{row.id}"
@@ -33,7 +32,4 @@ def create_case(body: JsonBody, settings: SettingsDep, owner: OwnerDep, response
 
 @router.get("/{case_id}", response_model=CasePublic, responses={404: {"model": ErrorPublic}})
 def read_case(case_id: str, session: SessionDep, owner: OwnerDep) -> CasePublic:
-    row = store.get_case(session, case_id, owner)
-    if row is None:
-        raise HTTPException(404, detail="Case not found")
-    return case_public(row)
+    return case_public(case_or_404(session, case_id, owner))

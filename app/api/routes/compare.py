@@ -9,10 +9,9 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
-import solver
-from solver import plots
-from app.api.deps import OwnerDep, SessionDep
-from app.api.routes.results import ERRORS, MEDIA, document
+from app.api.deps import RESULT_ERRORS, OwnerDep, SessionDep
+from app.service import results
+from app.service.figures import MEDIA
 
 router = APIRouter(prefix="/v1/compare", tags=["results"])
 
@@ -20,14 +19,8 @@ Quantity = Literal["displacement", "acceleration", "moment"]
 Stat = Literal["max", "min", "max_abs", "dmf", "dmf_min"]
 
 
-def labels_of(documents: list[dict], job_ids: list[str]) -> list[str]:
-    """The case names, with the job id where two compared jobs have the same case name."""
-    names = [d.get("case_name") or "case" for d in documents]
-    return [f"{n} (job {j[:8]})" if names.count(n) > 1 else n for n, j in zip(names, job_ids)]
-
-
 @router.get("/plot.{fmt}", response_class=Response,
-            responses={**ERRORS, 422: {"description": "No compared job has that monitor and statistic"},
+            responses={**RESULT_ERRORS, 422: {"description": "No compared job has that monitor and statistic"},
                        200: {"content": {"image/png": {}, "image/svg+xml": {}}}})
 def compare_plot(fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDep,
                  job: Annotated[list[str], Query(min_length=1, max_length=20, description="Job ids, in legend order")],
@@ -35,13 +28,5 @@ def compare_plot(fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDe
                  quantity: Quantity, stat: Stat) -> Response:
     """The jobs that have ``monitor``'s ``quantity.stat``, against speed (the speeds stored so far of
     unfinished jobs)."""
-    documents = [document(session, j, owner, partial=True) for j in job]
-    kept = [(d, j) for d, j in zip(documents, job)
-            if isinstance(d["monitors"].get(monitor, {}).get(quantity), dict) and stat in d["monitors"][monitor][quantity]]
-    if not kept:
-        raise solver.CaseError([{"loc": ["query", "monitor"], "path": "$.query.monitor",
-                                 "msg": f"none of these jobs has {quantity}.{stat} at a monitor {monitor!r}"}])
-    docs, ids = [d for d, _ in kept], [j for _, j in kept]
-    ax = plots.plot_compare(docs, monitor, quantity, stat, labels=labels_of(docs, ids))
-    return Response(plots.figure_bytes(ax.figure, fmt), media_type=MEDIA[fmt],
+    return Response(results.compare_plot(session, owner, job, monitor, quantity, stat, fmt), media_type=MEDIA[fmt],
                     headers={"Content-Disposition": f'attachment; filename="compare-{monitor}-{quantity}-{stat}.{fmt}"'})

@@ -2,24 +2,23 @@
 dashboard's picker.  Each is a valid case document (DESIGN.md section 4).
 
 The folder is looked for beside the source tree (an editable install) and then in the working
-directory (the Docker image copies ``examples/`` to its working directory).
+directory (the Docker image copies ``examples/`` to its working directory):
+:func:`solver.study.example_folder`, where a study's ``base_example`` is looked for too.
 """
 
 from __future__ import annotations
 
 import json
 from functools import lru_cache
-from pathlib import Path
 
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, Field
 
 from app.api.deps import OwnerDep
 from app.models import ErrorPublic
+from solver.study import example_folder
 
 router = APIRouter(prefix="/v1/examples", tags=["examples"])
-
-PLACES = (Path(__file__).resolve().parents[3] / "examples" / "cases", Path("examples") / "cases")
 
 
 class ExamplePublic(BaseModel):
@@ -36,7 +35,7 @@ class ExamplesPublic(BaseModel):
 @lru_cache(maxsize=1)
 def examples() -> tuple[ExamplePublic, ...]:
     """The shipped cases, by file name (none when the examples folder is not installed)."""
-    folder = next((p for p in PLACES if p.is_dir()), None)
+    folder = example_folder("cases")
     out = []
     for path in sorted(folder.glob("*.json")) if folder else ():
         case = json.loads(path.read_text(encoding="utf-8"))

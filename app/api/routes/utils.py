@@ -8,8 +8,8 @@ from sqlalchemy import text
 
 from app.api.deps import SettingsDep
 from app.core.db import backend_name, session_scope
+from app.core.queue import celery_for
 from app.models import ComponentHealth, HealthPublic
-from worker.celery_app import celery_for
 
 router = APIRouter(tags=["utils"])
 

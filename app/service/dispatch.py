@@ -1,4 +1,5 @@
-"""Sending blocks to the queue.  Always after the job and its blocks are committed."""
+"""Sending blocks to the queue, by task name (:data:`app.core.queue.TASK_RUN_BLOCK`): always after the job
+and its blocks are committed."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import logging
 from app.core import store
 from app.core.config import Settings
 from app.core.db import session_scope
-from worker.celery_app import TASK_RUN_BLOCK, celery_for
+from app.core.queue import TASK_RUN_BLOCK, celery_for
 
 log = logging.getLogger(__name__)
 

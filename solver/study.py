@@ -1,9 +1,9 @@
 """Parametric studies: a base case and a list of variations, each variation one whole case.
 
-A study document (``POST /v1/studies``, ``ttbi study``, ``examples/studies/*.json``)::
+A study document (``ttbi study``, ``POST /v1/studies``, ``examples/studies/*.json``)::
 
     {"name": "Example 3: bridge damping",
-     "base_example": "lou2007-ex1-full",          # or "base": {case} or (API only) "base_case_id": "..."
+     "base_example": "lou2007-ex1-full",          # or "base": {case} or (service only) "base_case_id": "..."
      "speeds": {"start": 10, "stop": 200, "step": 2},   # optional: every variant's speeds
      "variations": [
         {"label": "ζ = 0",    "set": {"bridges[0].damping_ratio": 0.0}},
@@ -14,11 +14,17 @@ A study document (``POST /v1/studies``, ``ttbi study``, ``examples/studies/*.jso
 case's top (``vehicle.model``, ``bridges[0].damping_ratio``); the value
 replaces what is there (a whole object or list too: ``"bridges": [...]``).
 The last key may be new (an optional field); every key before it and every
-index must exist.  Each variant is then validated as a whole case, and its
-name becomes ``<base name> [<label>]`` unless ``set`` gives ``name``.
+index must exist.  Each variant is then validated as a whole case
+(:func:`solver.case.parse_case`), runs one train, and its name becomes
+``<base name> [<label>]`` unless ``set`` gives ``name``.
 
 Errors come as one list (``{"loc", "path", "msg"}``, like a case's), each
 naming the variation index, e.g. ``$.variations[1].case.bridges[0].damping_ratio``.
+
+The comparison of the variants' results documents: :func:`figure_specs` (the
+overlays every variant can draw), :func:`draw_overlay` (one of them, one line
+per variant) and :func:`write_comparison` (``comparison.json`` and the figures,
+for ``ttbi study``).
 """
 
 from __future__ import annotations
@@ -28,18 +34,29 @@ import json
 import re
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, TypedDict
 
+from matplotlib.axes import Axes
 from pydantic import ValidationError
 
-import solver
-from solver.case import SpeedRange, json_path
-from app.service import parse_servable_case
+from solver import plots
+from solver.case import Case, CaseError, SpeedRange, describe_errors, json_path, parse_case
 
 MAX_VARIATIONS = 20
 FIELDS = {"name", "description", "base", "base_case_id", "base_example", "speeds", "variations"}
-_ROOTS = (Path(__file__).resolve().parents[2] / "examples", Path("examples"))
+QUANTITIES = ("displacement", "acceleration", "moment")
+STATS = ("dmf", "dmf_min", "max", "min", "max_abs")
+_ROOTS = (Path(__file__).resolve().parents[1] / "examples", Path("examples"))
 _STEP = re.compile(r"\.?([A-Za-z_][A-Za-z0-9_]*)|\[(-?\d+)\]")
+
+
+class Variant(TypedDict):
+    """One variation of a study, validated: its index in ``variations``, label, case and case document."""
+
+    index: int
+    label: str
+    case: Case
+    document: dict
 
 
 def _error(loc: list, msg: str) -> dict:
@@ -47,7 +64,8 @@ def _error(loc: list, msg: str) -> dict:
 
 
 def example_folder(kind: str) -> Path | None:
-    """``examples/<kind>`` beside the source tree, or in the working directory (the Docker image)."""
+    """``examples/<kind>`` (``cases``, ``studies``) beside the source tree, or in the working directory
+    (the Docker image copies ``examples/`` there); None when neither has it."""
     return next((root / kind for root in _ROOTS if (root / kind).is_dir()), None)
 
 
@@ -69,7 +87,8 @@ def example_case(name: str) -> dict | None:
 
 def parse_path(text: str) -> list[str | int] | None:
     """``"bridges[0].damping_ratio"`` → ``["bridges", 0, "damping_ratio"]``; None if malformed."""
-    steps, pos = [], 0
+    steps: list[str | int] = []
+    pos = 0
     while pos < len(text):
         m = _STEP.match(text, pos)
         if m is None or (pos == 0 and text.startswith(".")):
@@ -104,112 +123,132 @@ def apply_set(document: dict, path: str, value: Any) -> str | None:
     return None
 
 
-def _prefixed(errors: list[dict], *prefix) -> list[dict]:
-    return [_error([*prefix, *e["loc"]], e["msg"]) for e in errors]
+def _variant_case(document: dict) -> Case:
+    """The variant's case; a list of trains (an envelope over trains) is refused at ``$.trains``."""
+    case = parse_case(document)
+    if case.trains is not None:
+        raise CaseError([_error(["trains"], "a study runs one train per variant: submit an envelope over several "
+                                            "trains (trains, or the HSLM-A family) as a job")])
+    return case
 
 
-def expand(study: Any, resolve_case_id: Callable[[str], dict | None] | None = None) -> tuple[dict, list[dict]]:
+def _base(study: dict, resolve_case_id: Callable[[str], dict | None] | None, errors: list[dict]) -> dict | None:
+    """The base case document of the study (``base``, ``base_example`` or ``base_case_id``); its problems are
+    appended to ``errors``."""
+    given = [k for k in ("base", "base_case_id", "base_example") if study.get(k) is not None]
+    if len(given) != 1:
+        errors.append(_error([], "give exactly one of base (a case document), base_case_id (a stored case) "
+                                 "and base_example (a shipped example case)"))
+        return None
+    key = given[0]
+    if key == "base":
+        if isinstance(study["base"], dict):
+            return study["base"]
+        errors.append(_error(["base"], "the base must be a case document (an object)"))
+    elif not isinstance(study[key], str):
+        errors.append(_error([key], "must be a string"))
+    elif key == "base_example":
+        if (base := example_case(study["base_example"])) is not None:
+            return base
+        errors.append(_error(["base_example"], f"no shipped example case {study['base_example']!r}"))
+    elif resolve_case_id is None:
+        errors.append(_error(["base_case_id"], "a stored case is only known to the service: give base or "
+                                               "base_example"))
+    elif (base := resolve_case_id(study["base_case_id"])) is not None:
+        return base
+    else:
+        errors.append(_error(["base_case_id"], "no such case"))
+    return None
+
+
+def _variant(i: int, variation: Any, labels: list, base: dict | None, speeds: dict | None,
+             errors: list[dict]) -> Variant | None:
+    """Variation ``i`` applied to ``base`` and validated; None (its problems appended to ``errors``) if it
+    cannot be."""
+    loc: list = ["variations", i]
+    if not isinstance(variation, dict):
+        errors.append(_error(loc, "a variation is an object with label and set"))
+        return None
+    for key in sorted(set(variation) - {"label", "set"}):
+        errors.append(_error([*loc, key], "unknown field (use label and set)"))
+    label, setters = variation.get("label"), variation.get("set", {})
+    if not isinstance(label, str) or not label.strip() or len(label) > 100:
+        errors.append(_error([*loc, "label"], "a label of 1 to 100 characters"))
+        label = f"variant {i}"
+    elif labels.count(label) > 1:
+        errors.append(_error([*loc, "label"], f"the label {label!r} names another variation too"))
+    if not isinstance(setters, dict):
+        errors.append(_error([*loc, "set"], "an object of path: value"))
+        return None
+    if base is None:
+        return None
+    document = copy.deepcopy(base)
+    bad = [(path, problem) for path, value in setters.items()
+           if (problem := apply_set(document, path, value)) is not None]
+    errors += [{"loc": [*loc, "set", path], "path": f"$.variations[{i}].set[{json.dumps(path)}]",
+                "msg": f"variant {i} ({label}): {problem}"} for path, problem in bad]
+    if bad:
+        return None
+    if "name" not in setters and isinstance(document.get("name"), str):
+        document["name"] = f"{document['name']} [{label}]"[:200]
+    if speeds is not None and isinstance(document.get("analysis"), dict):
+        document["analysis"]["speeds"] = speeds
+    try:
+        case = _variant_case(document)
+    except CaseError as exc:
+        errors += [_error([*loc, "case", *e["loc"]], f"variant {i} ({label}): {e['msg']}") for e in exc.errors]
+        return None
+    return {"index": i, "label": label, "case": case, "document": case.model_dump(mode="json")}
+
+
+def expand(study: Any, resolve_case_id: Callable[[str], dict | None] | None = None) -> tuple[dict, list[Variant]]:
     """Check a study document and build its variants.
 
-    Returns ``(study, variants)``: the study with its base resolved to ``"base"``
-    (a case document), and per variation ``{"index", "label", "case": Case,
-    "document": dict}``.  ``resolve_case_id`` gives a stored case's document
-    (None: no such case; without it ``base_case_id`` is refused).
+    Parameters
+    ----------
+    study : Any
+        The study document (parsed JSON).
+    resolve_case_id : callable, optional
+        A stored case's document by its id (None: no such case); without it ``base_case_id`` is refused.
+
+    Returns
+    -------
+    tuple of (dict, list of Variant)
+        The study with its base resolved to ``"base"`` (a case document), and its variants in order.
 
     Raises
     ------
-    solver.CaseError
+    solver.case.CaseError
         With every problem of the study and of each variant.
     """
     if not isinstance(study, dict):
-        raise solver.CaseError([_error([], "the study must be a JSON object")])
+        raise CaseError([_error([], "the study must be a JSON object")])
     errors = [_error([k], "unknown field (use name, description, base, base_case_id, base_example, speeds, "
                           "variations)") for k in sorted(set(study) - FIELDS)]
     name = study.get("name")
     if not isinstance(name, str) or not name.strip() or len(name) > 200:
         errors.append(_error(["name"], "the study needs a name (text of 1 to 200 characters)"))
-    given = [k for k in ("base", "base_case_id", "base_example") if study.get(k) is not None]
-    base = None
-    if len(given) != 1:
-        errors.append(_error([], "give exactly one of base (a case document), base_case_id (a stored case) "
-                                 "and base_example (a shipped example case)"))
-    elif given[0] == "base":
-        base = study["base"]
-        if not isinstance(base, dict):
-            errors.append(_error(["base"], "the base must be a case document (an object)"))
-            base = None
-    elif not isinstance(study[given[0]], str):
-        errors.append(_error([given[0]], "must be a string"))
-    elif given[0] == "base_example":
-        base = example_case(study["base_example"])
-        if base is None:
-            errors.append(_error(["base_example"], f"no shipped example case {study['base_example']!r}"))
-    elif resolve_case_id is None:
-        errors.append(_error(["base_case_id"], "a stored case is only known to the service: give base or "
-                                               "base_example"))
-    else:
-        base = resolve_case_id(study["base_case_id"])
-        if base is None:
-            errors.append(_error(["base_case_id"], "no such case"))
+    base = _base(study, resolve_case_id, errors)
     speeds = study.get("speeds")
     if speeds is not None:
         try:
             speeds = SpeedRange.model_validate(speeds).model_dump(mode="json")
         except ValidationError as exc:  # described as the solver does
-            errors += _prefixed(solver.case.describe_errors(exc), "speeds")
+            errors += [_error(["speeds", *e["loc"]], e["msg"]) for e in describe_errors(exc)]
     variations = study.get("variations")
     if not isinstance(variations, list) or not 1 <= len(variations) <= MAX_VARIATIONS:
         errors.append(_error(["variations"], f"a list of 1 to {MAX_VARIATIONS} variations"))
         variations = []
     labels = [v.get("label") if isinstance(v, dict) else None for v in variations]
-    variants = []
-    for i, variation in enumerate(variations):
-        loc = ["variations", i]
-        if not isinstance(variation, dict):
-            errors.append(_error(loc, "a variation is an object with label and set"))
-            continue
-        for key in sorted(set(variation) - {"label", "set"}):
-            errors.append(_error([*loc, key], "unknown field (use label and set)"))
-        label, setters = variation.get("label"), variation.get("set", {})
-        if not isinstance(label, str) or not label.strip() or len(label) > 100:
-            errors.append(_error([*loc, "label"], "a label of 1 to 100 characters"))
-            label = f"variant {i}"
-        elif labels.count(label) > 1:
-            errors.append(_error([*loc, "label"], f"the label {label!r} names another variation too"))
-        if not isinstance(setters, dict):
-            errors.append(_error([*loc, "set"], "an object of path: value"))
-            continue
-        if base is None:
-            continue
-        document = copy.deepcopy(base)
-        bad = False
-        for path, value in setters.items():
-            if (problem := apply_set(document, path, value)) is not None:
-                errors.append({"loc": [*loc, "set", path], "path": f"$.variations[{i}].set[{json.dumps(path)}]",
-                               "msg": f"variant {i} ({label}): {problem}"})
-                bad = True
-        if bad:
-            continue
-        if "name" not in setters and isinstance(document.get("name"), str):
-            document["name"] = f"{document['name']} [{label}]"[:200]
-        if speeds is not None and isinstance(document.get("analysis"), dict):
-            document["analysis"]["speeds"] = speeds
-        try:
-            case = parse_servable_case(document, several_trains=False)
-        except solver.CaseError as exc:
-            errors += [_error([*loc, "case", *e["loc"]], f"variant {i} ({label}): {e['msg']}") for e in exc.errors]
-            continue
-        variants.append({"index": i, "label": label, "case": case, "document": case.model_dump(mode="json")})
+    variants = [v for i, variation in enumerate(variations)
+                if (v := _variant(i, variation, labels, base, speeds, errors)) is not None]
     if errors:
-        raise solver.CaseError(errors)
+        raise CaseError(errors)
     resolved = {k: v for k, v in study.items() if k not in ("base_case_id", "base_example")}
     return {**resolved, "base": base}, variants
 
 
 # --- the comparison ----------------------------------------------------------------
-
-STATS = ("dmf", "dmf_min", "max", "min", "max_abs")
-
 
 def figure_specs(documents: list[dict]) -> list[dict]:
     """``{"name", "monitor", "quantity", "stat"}`` of each overlay every document can draw
@@ -218,8 +257,8 @@ def figure_specs(documents: list[dict]) -> list[dict]:
     if not documents:
         return []
     specs = []
-    for monitor, entry in documents[0]["monitors"].items():
-        for quantity in ("displacement", "acceleration", "moment"):
+    for monitor in documents[0]["monitors"]:
+        for quantity in QUANTITIES:
             blocks = [d["monitors"].get(monitor, {}).get(quantity) for d in documents]
             if not all(isinstance(b, dict) for b in blocks):
                 continue
@@ -234,26 +273,23 @@ def figure_specs(documents: list[dict]) -> list[dict]:
 def parse_figure_name(name: str) -> tuple[str, str, str] | None:
     """``bridge_mid-displacement-dmf`` → ``("bridge_mid", "displacement", "dmf")``."""
     parts = name.rsplit("-", 2)
-    if len(parts) != 3 or parts[1] not in ("displacement", "acceleration", "moment") or parts[2] not in STATS:
+    if len(parts) != 3 or parts[1] not in QUANTITIES or parts[2] not in STATS:
         return None
     return parts[0], parts[1], parts[2]
 
 
-def render_overlay(documents: list[dict], labels: list[str], name: str, fmt: str) -> bytes:
-    """The overlay ``name`` (``<monitor>-<quantity>-<stat>``), one line per variant, as PNG or SVG bytes.
+def draw_overlay(documents: list[dict], labels: list[str], name: str) -> Axes:
+    """The overlay ``name`` (``<monitor>-<quantity>-<stat>``), one line per variant, on a new figure.
 
     Raises
     ------
     KeyError
         If the name is malformed or a document lacks that monitor, quantity or statistic.
     """
-    from solver import plots
-
     parsed = parse_figure_name(name)
     if parsed is None:
         raise KeyError(f"no figure {name!r}")
-    ax = plots.plot_compare(documents, *parsed, labels=labels)
-    return plots.figure_bytes(ax.figure, fmt)
+    return plots.plot_compare(documents, *parsed, labels=labels)
 
 
 def variant_folder(index: int, label: str) -> str:
@@ -262,7 +298,7 @@ def variant_folder(index: int, label: str) -> str:
     return f"{index}-{slug}" if slug else str(index)
 
 
-def write_comparison(study: dict, variants: list[dict], documents: list[dict], out: Path) -> list[Path]:
+def write_comparison(study: dict, variants: list[Variant], documents: list[dict], out: Path) -> list[Path]:
     """``comparison.json`` (labels, folders, figures) and ``figures/<name>.png|svg`` in ``out``;
     returns the figure paths."""
     labels = [v["label"] for v in variants]
@@ -271,9 +307,10 @@ def write_comparison(study: dict, variants: list[dict], documents: list[dict], o
     figures.mkdir(parents=True, exist_ok=True)
     written = []
     for spec in specs:
-        for fmt in ("png", "svg"):
+        fig = draw_overlay(documents, labels, spec["name"]).figure
+        for fmt in plots.FORMATS:
             path = figures / f"{spec['name']}.{fmt}"
-            path.write_bytes(render_overlay(documents, labels, spec["name"], fmt))
+            path.write_bytes(plots.figure_bytes(fig, fmt))
             written.append(path)
     summary = {"name": study["name"], "labels": labels,
                "variants": [{"index": v["index"], "label": v["label"], "folder": variant_folder(v["index"], v["label"]),

@@ -20,7 +20,7 @@ import threading
 from app.core import store
 from app.core.config import Settings
 from app.core.db import session_scope
-from worker.dispatch import send_blocks
+from app.service.dispatch import send_blocks
 
 log = logging.getLogger(__name__)
 

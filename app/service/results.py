@@ -1,0 +1,153 @@
+"""Results of jobs: the results document (:func:`solver.results_document`) from the stored speeds, as JSON
+and CSV, and the figures of one job or of several compared.
+
+A job over several trains (an envelope) has the envelope of its trains' documents
+(:func:`solver.envelope.envelope_document`).  A succeeded job's document and its JSON are built once per
+process and kept: they are final, so they never go stale.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from typing import Callable
+
+from sqlalchemy.orm import Session
+
+import solver
+from app.core import cache, store
+from app.core.db import SUCCEEDED, CaseRow, JobRow
+from app.service import figures
+from app.service.errors import Refused
+from app.service.jobs import job_or_404
+from solver import plots
+from solver.envelope import envelope_document, train_cases
+
+_documents, _encoded = cache.LRU(64), cache.LRU(64)
+
+
+def is_envelope(job: JobRow) -> bool:
+    return "per_train" in job.summary
+
+
+def _envelope_document(case: solver.Case, job: JobRow, stored: list[dict[int, dict]]) -> dict:
+    """The envelope document from each train's stored results (by speed position).  Unfinished, the envelope
+    is over the speeds that every train has finished and ``per_train`` holds each train's finished speeds."""
+    subs = train_cases(case)
+    summaries = [p["summary"] for p in job.summary["per_train"]]
+
+    def documents(keep: Callable[[int], bool]) -> list[tuple[str, dict]]:
+        return [(name, solver.results_document(sub, summary, [r for j, r in sorted(g.items()) if keep(j)]))
+                for (name, sub), summary, g in zip(subs, summaries, stored)]
+
+    whole = documents(lambda j: True)
+    if all(len(g) == len(job.speeds) for g in stored):
+        return envelope_document(case, whole)
+    common = set.intersection(*(set(g) for g in stored))
+    doc = envelope_document(case, documents(lambda j: j in common))
+    doc["per_train"] = dict(whole)
+    return doc
+
+
+def _build(session: Session, job: JobRow) -> dict:
+    case = cache.stored_case(job.case_id, lambda: session.get(CaseRow, job.case_id).document)
+    stored = store.stored_by_train(session, job)
+    if is_envelope(job):
+        return _envelope_document(case, job, stored)
+    return solver.results_document(case, job.summary, [r for _, r in sorted(stored[0].items())])
+
+
+def _finished(session: Session, job_id: str, owner: str | None, partial: bool) -> tuple[JobRow, int]:
+    """The owner's job and its stored speed count; 409 unless it succeeded or partial results are asked for."""
+    job = job_or_404(session, job_id, owner)
+    done = store.progress(session, [job.id])[job.id]
+    if job.status != SUCCEEDED and not partial:
+        raise Refused(409, f"Job {job.status}: results are complete only once it has succeeded "
+                           f"({done} of {job.total} speeds stored); ask with ?partial=true")
+    return job, done
+
+
+def _document(session: Session, job: JobRow, done: int) -> dict:
+    if job.status == SUCCEEDED:
+        return _documents.get(job.id, lambda: _build(session, job))
+    doc = _build(session, job)
+    doc["partial"] = True
+    doc["progress"] = {"done": done, "total": job.total}
+    doc["status"] = job.status
+    return doc
+
+
+def document(session: Session, job_id: str, owner: str | None, partial: bool) -> dict:
+    """The results document of the owner's job (404; 409 while unfinished unless ``partial``, which adds
+    ``partial``, ``status`` and ``progress`` to an unfinished one)."""
+    return _document(session, *_finished(session, job_id, owner, partial))
+
+
+def results_json(session: Session, job_id: str, owner: str | None, partial: bool) -> bytes:
+    """:func:`document` as JSON bytes; a succeeded job's are encoded once."""
+    job, done = _finished(session, job_id, owner, partial)
+
+    def encode() -> bytes:
+        return json.dumps(_document(session, job, done), ensure_ascii=False, allow_nan=False,
+                          separators=(",", ":")).encode()
+    return _encoded.get(job.id, encode) if job.status == SUCCEEDED else encode()
+
+
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def guard_cell(cell: str) -> str:
+    """A text cell that a spreadsheet would read as a formula gets a leading apostrophe; numbers stay."""
+    return "'" + cell if cell.startswith(FORMULA_START) and not _is_number(cell) else cell
+
+
+def safe_csv(text: str) -> str:
+    """The CSV with every text cell that could start a formula neutralised (OWASP CSV injection)."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    for row in csv.reader(io.StringIO(text)):
+        writer.writerow([guard_cell(cell) for cell in row])
+    return out.getvalue()
+
+
+def results_csv(session: Session, job_id: str, owner: str | None, partial: bool) -> str:
+    """One row per speed (:func:`solver.results_csv`); text cells never start a formula."""
+    return safe_csv(solver.results_csv(document(session, job_id, owner, partial)))
+
+
+def job_plot(session: Session, job_id: str, owner: str | None, name: str, fmt: str, partial: bool) -> bytes:
+    """The figure ``name`` of the job's results (:func:`solver.plots.figure_names`)."""
+    doc = document(session, job_id, owner, partial)
+    names = plots.figure_names(doc)
+    if name not in names:
+        raise Refused(404, f"Plot not found; this job has: {', '.join(names)}")
+    return figures.render(lambda: plots.draw_figure(doc, name), fmt)
+
+
+def labels_of(documents: list[dict], job_ids: list[str]) -> list[str]:
+    """The case names, with the job id where two compared jobs have the same case name."""
+    names = [d.get("case_name") or "case" for d in documents]
+    return [f"{n} (job {j[:8]})" if names.count(n) > 1 else n for n, j in zip(names, job_ids)]
+
+
+def compare_plot(session: Session, owner: str | None, job_ids: list[str], monitor: str, quantity: str, stat: str,
+                 fmt: str) -> bytes:
+    """``monitor``'s ``quantity.stat`` against speed for the jobs that have it (the speeds stored so far of
+    unfinished jobs), the legend naming each case; a CaseError when none has it."""
+    documents = [document(session, j, owner, partial=True) for j in job_ids]
+    kept = [(d, j) for d, j in zip(documents, job_ids)
+            if isinstance(d["monitors"].get(monitor, {}).get(quantity), dict) and stat in d["monitors"][monitor][quantity]]
+    if not kept:
+        raise solver.CaseError([{"loc": ["query", "monitor"], "path": "$.query.monitor",
+                                 "msg": f"none of these jobs has {quantity}.{stat} at a monitor {monitor!r}"}])
+    docs, ids = [d for d, _ in kept], [j for _, j in kept]
+    return figures.render(lambda: plots.plot_compare(docs, monitor, quantity, stat, labels=labels_of(docs, ids)), fmt)
