@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import logging
 
+import uvicorn
+
+from app.core.config import get_settings
+
 
 def run_api(host: str | None = None, port: int | None = None) -> None:
-    import uvicorn
-
-    from app.core.config import get_settings
-
     settings = get_settings()
     host = host or settings.api_host
     if host not in ("127.0.0.1", "localhost", "::1") and not settings.tokens:

@@ -17,6 +17,7 @@ import sys
 import time
 from urllib.parse import urlsplit
 
+from app.cli import run_api
 from app.core.config import get_settings
 
 
@@ -64,7 +65,6 @@ def main() -> None:
     worker = subprocess.Popen([sys.executable, "-c", "from worker.cli import run_worker; run_worker()"],
                               start_new_session=True)
     try:
-        from app.cli import run_api
         run_api()
     finally:
         for proc in (worker, redis):

@@ -1,0 +1,89 @@
+"""The base install (``pip install ttbi``, no extras) runs the command line: in a fresh virtual environment
+of its own (no system site-packages, so none of the service extras), ``ttbi validate`` and ``ttbi study`` on a
+shipped example study work, and ``ttbi api`` and ``ttbi worker`` say in one line what to install and exit 2.
+
+It installs the project's dependencies into that environment (from pip's cache or the configured index) and
+runs a study of 2 × 96 speeds: minutes, hence the ``install`` marker.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import venv
+
+import pytest
+
+import solver
+from conftest import ROOT, case_dict
+from solver import study
+
+pytestmark = pytest.mark.install
+
+STUDY = ROOT / "examples" / "studies" / "lou2007-ex1-vehicle-models.json"
+CHECKED_SPEEDS = [60.0, 120.0]  # m/s, two of the study's speeds, compared with this environment's solver
+SERVICE = ("fastapi", "uvicorn", "pydantic_settings", "sqlalchemy", "celery", "redis", "plotly")
+
+
+def run(*command, cwd=ROOT, timeout=1800) -> subprocess.CompletedProcess:
+    return subprocess.run([str(c) for c in command], capture_output=True, text=True, cwd=cwd, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def base_env(tmp_path_factory):
+    """A virtual environment with ``pip install <a copy of the repository>``; the copy keeps the build
+    files (``build/``, ``*.egg-info``) out of the working tree."""
+    tmp = tmp_path_factory.mktemp("base-install")
+    source = tmp / "ttbi"
+    files = run("git", "ls-files", "-z").stdout.split("\0")
+    for name in filter(None, files):
+        if (ROOT / name).is_file():
+            (source / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, source / name)
+    venv.create(tmp / "venv", with_pip=True)
+    python = tmp / "venv" / "bin" / "python"
+    installed = run(python, "-m", "pip", "install", "-q", "--no-compile", "--disable-pip-version-check", source)
+    assert installed.returncode == 0, installed.stderr[-3000:]
+    return tmp / "venv" / "bin"
+
+
+def test_the_base_install_has_no_service_extras(base_env):
+    probe = run(base_env / "python", "-c", f"import importlib.util as u; print([m for m in {SERVICE!r} "
+                                            f"if u.find_spec(m)])", cwd=base_env)
+    assert probe.returncode == 0 and probe.stdout.strip() == "[]", probe.stdout + probe.stderr
+
+
+def test_validate_and_study_run_on_the_base_install(base_env, tmp_path):
+    valid = run(base_env / "ttbi", "validate", ROOT / "examples" / "cases" / "lou2007-verification.json")
+    assert valid.returncode == 0, valid.stderr
+    assert valid.stdout.startswith("valid: 'Lou 2007 Sect. 4 verification")
+
+    out = tmp_path / "study"
+    ran = run(base_env / "ttbi", "study", STUDY, "--out", out, "--workers", "2")
+    assert ran.returncode == 0, ran.stderr[-3000:]
+    _, variants = study.expand(json.loads(STUDY.read_text(encoding="utf-8")))
+    comparison = json.loads((out / "comparison.json").read_text(encoding="utf-8"))
+    assert comparison["labels"] == [v["label"] for v in variants] == ["whole vehicle (full)", "half vehicle"]
+    assert comparison["figures"] and all((out / "figures" / f"{name}.svg").is_file()
+                                         for name in comparison["figures"])
+    for entry, variant in zip(comparison["variants"], variants):
+        results = json.loads((out / entry["folder"] / "results.json").read_text(encoding="utf-8"))
+        assert len(results["speeds"]) == 96
+        expected = solver.run_sweep(variant["case"], speeds=CHECKED_SPEEDS)
+        for k, v in enumerate(CHECKED_SPEEDS):
+            i = results["speeds"].index(v)
+            for quantity in ("displacement", "moment"):
+                got = results["monitors"]["bridge_mid"][quantity]["max"][i]
+                assert got == pytest.approx(expected["monitors"]["bridge_mid"][quantity]["max"][k], rel=1e-9)
+    assert {**variants[0]["document"], "name": ""} == {**solver.parse_case(case_dict("lou2007-ex1-full"))
+                                                       .model_dump(mode="json"), "name": ""}
+
+
+@pytest.mark.parametrize("command", ["api", "worker"])
+def test_the_service_commands_name_the_extras_in_one_line(base_env, command):
+    refused = run(base_env / "ttbi", command)
+    assert refused.returncode == 2
+    assert refused.stdout == ""
+    lines = refused.stderr.splitlines()
+    assert len(lines) == 1 and "pip install 'ttbi[service]'" in lines[0] and "Traceback" not in refused.stderr
