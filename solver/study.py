@@ -32,15 +32,16 @@ from __future__ import annotations
 import copy
 import json
 import re
+from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable, TypedDict
+from typing import Any, TypedDict
 
 from matplotlib.axes import Axes
 from pydantic import ValidationError
 
-from solver import plots
 from solver.case import Case, CaseError, SpeedRange, describe_errors, json_path, parse_case
+from solver.post import plots
 
 MAX_VARIATIONS = 20
 FIELDS = {"name", "description", "base", "base_case_id", "base_example", "speeds", "variations"}
@@ -126,7 +127,7 @@ def apply_set(document: dict, path: str, value: Any) -> str | None:
 def _variant_case(document: dict) -> Case:
     """The variant's case; a list of trains (an envelope over trains) is refused at ``$.trains``."""
     case = parse_case(document)
-    if case.trains is not None:
+    if case.several_trains:
         raise CaseError([_error(["trains"], "a study runs one train per variant: submit an envelope over several "
                                             "trains (trains, or the HSLM-A family) as a job")])
     return case

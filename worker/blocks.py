@@ -15,26 +15,26 @@ from __future__ import annotations
 import logging
 import os
 import socket
-from typing import Callable
+from collections.abc import Callable
 
 import solver
 from app.core import cache, store
 from app.core.config import Settings
 from app.core.db import CaseRow, session_scope
-from solver.envelope import train_cases
+from solver.case import train_cases
 
 log = logging.getLogger(__name__)
 
 
 def model_for(settings: Settings, case_id: str, train: int) -> solver.Model:
     """The speed-independent model of a stored case; of a case with several trains, the model of its
-    ``train``-th one (:func:`solver.envelope.train_cases`)."""
+    ``train``-th one (:func:`solver.case.train_cases`)."""
     def document() -> dict:
         with session_scope(settings) as session:
             return session.get(CaseRow, case_id).document
 
     case = cache.stored_case(case_id, document)
-    return cache.model_of(case if case.trains is None else train_cases(case)[train][1])
+    return cache.model_of(train_cases(case)[train][1])
 
 
 def owner_name() -> str:

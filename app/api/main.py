@@ -2,9 +2,7 @@
 
 from fastapi import APIRouter
 
-from app.api.routes import cases, jobs, results, utils
-from app.api.routes import compare, examples, history
-from app.api.routes import studies
+from app.api.routes import cases, compare, examples, history, jobs, results, studies, utils
 from app.dashboard import routes as dashboard
 
 api_router = APIRouter()

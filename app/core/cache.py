@@ -15,7 +15,8 @@ import hashlib
 import json
 import threading
 from collections import OrderedDict
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import solver
 

@@ -14,7 +14,8 @@ Rules kept here:
   under that task id.
 * A job over T trains (an envelope) and S speeds has T·S speed indices: ``k = t·S + j`` is
   train ``t`` at speed ``j``.  The blocks run speed indices; what a worker solves (:class:`Todo`)
-  and what the results read (:func:`stored_by_train`) come split into train and speed from here.
+  and what the results read (:func:`stored_by_train`) come split into train and speed from here
+  (:func:`solver.post.envelope.train_and_speed`).
 """
 
 from __future__ import annotations
@@ -28,16 +29,28 @@ from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session
 
 from app.core.config import Settings
-from app.core.db import (ACTIVE, CANCELLED, DONE, FAILED, PENDING, QUEUED, RUNNING, SENT, SUCCEEDED, BlockRow,
-                         CaseRow, JobRow, LockRow, SpeedResultRow, StudyJobRow, StudyRow, utcnow)
-
+from app.core.db import (
+    ACTIVE,
+    CANCELLED,
+    DONE,
+    FAILED,
+    PENDING,
+    QUEUED,
+    RUNNING,
+    SENT,
+    SUCCEEDED,
+    BlockRow,
+    CaseRow,
+    JobRow,
+    LockRow,
+    SpeedResultRow,
+    StudyJobRow,
+    StudyRow,
+    utcnow,
+)
+from solver.post.envelope import train_and_speed
 
 # --- cases and jobs --------------------------------------------------------------
-
-def _train_and_speed(k: int, n_speeds: int) -> tuple[int, int]:
-    """Speed index ``k = t·S + j`` of a job of ``S = n_speeds`` speeds → ``(t, j)``: train ``t`` at speed ``j``."""
-    return divmod(k, n_speeds)
-
 
 def add_case(session: Session, document: dict, owner: str | None) -> CaseRow:
     row = CaseRow(document=document, name=document["name"], owner=owner, created_at=utcnow())
@@ -112,7 +125,7 @@ def stored_by_train(session: Session, job: JobRow) -> list[dict[int, dict]]:
                            .where(SpeedResultRow.job_id == job.id).order_by(SpeedResultRow.speed_index))
     out: list[dict[int, dict]] = [{} for _ in range(job.total // len(job.speeds))]
     for k, result in rows.all():
-        t, j = _train_and_speed(k, len(job.speeds))
+        t, j = train_and_speed(k, len(job.speeds))
         out[t][j] = result
     return out
 
@@ -220,7 +233,7 @@ def block_label(block: BlockRow, job: JobRow) -> str:
     ``block 3 (HSLM-A1 at speeds 96 to 98 m/s, HSLM-A2 at speeds 90 to 94 m/s)``."""
     speeds: dict[int, list[float]] = {}
     for k in range(block.lo, block.hi):
-        t, j = _train_and_speed(k, len(job.speeds))
+        t, j = train_and_speed(k, len(job.speeds))
         speeds.setdefault(t, []).append(job.speeds[j])
     ranges = {t: f"speeds {v[0]:g} to {v[-1]:g} m/s" for t, v in speeds.items()}
     if "per_train" not in job.summary:
@@ -261,9 +274,10 @@ def claim_block(session: Session, block_id: int, task_id: str, owner: str, setti
         return "block taken by another delivery"
     set_status(session, job.id, RUNNING)
     stored = set(session.scalars(select(SpeedResultRow.speed_index).where(
-        SpeedResultRow.job_id == job.id, SpeedResultRow.speed_index >= block.lo, SpeedResultRow.speed_index < block.hi)))
+        SpeedResultRow.job_id == job.id, SpeedResultRow.speed_index >= block.lo,
+        SpeedResultRow.speed_index < block.hi)))
     todo = [Todo(k, t, job.speeds[j]) for k in range(block.lo, block.hi) if k not in stored
-            for t, j in [_train_and_speed(k, len(job.speeds))]]
+            for t, j in [train_and_speed(k, len(job.speeds))]]
     return Claim(block_id, block.index, job.id, job.case_id, todo, block.attempts + 1)
 
 
@@ -361,7 +375,7 @@ def reap(session: Session, settings: Settings, now: datetime | None = None) -> l
                            .join(JobRow, JobRow.id == BlockRow.job_id)
                            .where(BlockRow.state.in_((PENDING, SENT)), JobRow.status.in_(ACTIVE)))
     for block_id, state, sent_at, sends, created_at in rows:
-        if state == PENDING:  # never sent (broker down at POST), or its lease expired: the grace lets the API send first
+        if state == PENDING:  # never sent (broker down at POST), or its lease expired: the API may send it first
             if created_at < grace:
                 due.append(block_id)
         elif sent_at < now - timedelta(seconds=settings.resend_after_seconds * 2 ** min(sends - 1, 10)):

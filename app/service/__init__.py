@@ -5,7 +5,7 @@
 * :mod:`app.service.studies` — a parametric study (expanded by :mod:`solver.study`) as one job per variant;
 * :mod:`app.service.results` — results documents (an envelope over trains too), JSON and CSV;
 * :mod:`app.service.history` — the time history of one speed, solved on demand;
-* :mod:`app.service.figures` — every figure the API draws (:mod:`solver.plots` draws), as PNG or SVG;
+* :mod:`app.service.figures` — every figure the API draws (:mod:`solver.post.plots` draws), as PNG or SVG;
 * :mod:`app.service.dispatch` and :mod:`app.service.reaper` — sending blocks to the queue, and sending again
   what a failure lost.
 

@@ -1,17 +1,17 @@
-"""Every figure the API serves goes through :func:`render`: drawn by :mod:`solver.plots` (or, for the panels
+"""Every figure the API serves goes through :func:`render`: drawn by :mod:`solver.post.plots` (or, for the panels
 of a time history, by :func:`plot_history`) on a new ``matplotlib.figure.Figure`` (never pyplot), returned as
 PNG or SVG bytes (:data:`MEDIA`)."""
 
 from __future__ import annotations
 
 import textwrap
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from solver import plots
+from solver.post import plots
 
 MEDIA = {"png": "image/png", "svg": "image/svg+xml"}
 
@@ -32,10 +32,6 @@ def render(draw: Callable[[], Axes | Figure], fmt: str) -> bytes:
     return plots.figure_bytes(drawn if isinstance(drawn, Figure) else drawn.figure, fmt)
 
 
-def _values(values: list) -> np.ndarray:
-    return np.array([np.nan if v is None else v for v in values], dtype=float)
-
-
 def plot_history(h: dict, panel: str) -> Figure:
     """One panel of a time history document (:data:`PANELS`, in the units the dashboard shows) on a new figure."""
     title, kinds, quantity, scale, ylabel = PANELS[panel]
@@ -48,7 +44,7 @@ def plot_history(h: dict, panel: str) -> Figure:
         lines = [(f"{name}{' (added)' if m['added'] else ''}", m[quantity]) for name, m in h["monitors"].items()
                  if m["on"] in kinds]
     for label, values in lines:
-        ax.plot(t, _values(values) * scale, linewidth=1.0, label=label)
+        ax.plot(t, np.asarray(values, dtype=float) * scale, linewidth=1.0, label=label)  # null: NaN, a gap
     if lines:
         ax.legend(fontsize=8)
     else:

@@ -34,10 +34,9 @@ from app.core.db import session_scope
 from app.service import figures
 from app.service.errors import Refused
 from app.service.jobs import job_or_404
-from solver.case import BridgeMonitor, VehicleMonitor
-from solver.envelope import train_cases
+from solver.case import BridgeMonitor, VehicleMonitor, train_cases
 from solver.model import default_monitors
-from solver.sweep import time_grid
+from solver.sweep import extremes_or_none, time_grid
 
 SCHEMA = "ttbi.history/1"
 UNITS = {"time": "s", "displacement": "m", "acceleration": "m/s^2", "moment": "N m", "contact": "N"}
@@ -57,7 +56,7 @@ def history_case(case: solver.Case) -> tuple[solver.Case, set[str]]:
     for kind in (BridgeMonitor, VehicleMonitor):
         if not any(isinstance(m, kind) for m in monitors):
             extra += [d for d in default_monitors(case) if isinstance(d, kind) and d.name not in names]
-    if case.train.n_vehicles == 1:  # the leading car is also the trailing one
+    if case.single_train.n_vehicles == 1:  # the leading car is also the trailing one
         extra = [m for m in extra if m.name != "car_last_cg"]
     return case.model_copy(update={"monitors": monitors + extra}), {m.name for m in extra}
 
@@ -70,9 +69,9 @@ def _series(values: np.ndarray, stride: int) -> list[float | None]:
 
 
 def _extremes(values: np.ndarray) -> dict:
+    """:func:`solver.sweep.extremes_or_none` of the finite samples."""
     finite = np.asarray(values, dtype=float)
-    finite = finite[np.isfinite(finite)]
-    return {"max": float(finite.max()), "min": float(finite.min())} if finite.size else {"max": None, "min": None}
+    return extremes_or_none(finite[np.isfinite(finite)])
 
 
 def history_document(case: solver.Case, speed: float, max_points: int = DEFAULT_MAX_POINTS) -> dict:
@@ -123,7 +122,7 @@ def job_speed(speeds: list[float], speed: float) -> float:
 def job_train(case: solver.Case, train: str | None) -> tuple[solver.Case, str | None]:
     """The single-train case of the history: of a case with several trains, the one named ``train``
     (required); else the case itself (``train`` not allowed)."""
-    if case.trains is None:
+    if not case.several_trains:
         if train is not None:
             raise solver.CaseError([{"loc": ["query", "train"], "path": "$.query.train",
                                      "msg": "this job runs one train: leave out train"}])

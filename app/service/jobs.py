@@ -7,7 +7,7 @@ the case (:func:`app.core.cache.summary_of`) is computed then and stored with th
 
 A job over several trains (``trains``, or the HSLM-A family) runs every train at every speed (speed
 index ``t·S + j``, :mod:`app.core.store`); it stores ``{"per_train": [{"name", "summary"}, ...]}``, each
-train's summary in the order of :func:`solver.envelope.train_cases`, and its results document is the envelope
+train's summary in the order of :func:`solver.case.train_cases`, and its results document is the envelope
 of the trains' documents (:mod:`app.service.results`).
 """
 
@@ -25,7 +25,7 @@ from app.core.db import ACTIVE, CANCELLED, CaseRow, JobRow, session_scope
 from app.models import JobCreate, JobPublic, JobsPublic, Progress
 from app.service.dispatch import send_blocks
 from app.service.errors import Refused
-from solver.envelope import train_cases
+from solver.case import train_cases
 from solver.sweep import time_grid
 
 
@@ -71,7 +71,7 @@ def _size(case: solver.Case, summary: dict, speeds: list[float]) -> float:
 
 def plan(case: solver.Case, speeds: list[float], settings: Settings) -> tuple[Plan, str | None]:
     """The job running ``case`` at ``speeds``, and why it is too large (None if it is not)."""
-    if case.trains is None:
+    if not case.several_trains:
         summary = cache.summary_of(case)
         size = _size(case, summary, speeds)
         problem = None

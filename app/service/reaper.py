@@ -41,7 +41,7 @@ def reap_once(settings: Settings, holder: str) -> list[int] | None:
 
 
 class Reaper(threading.Thread):
-    _running: dict[str, "Reaper"] = {}
+    _running: dict[str, Reaper] = {}
     _guard = threading.Lock()
 
     def __init__(self, settings: Settings, name: str):
@@ -58,7 +58,7 @@ class Reaper(threading.Thread):
                 log.exception("reaper pass failed")
 
     @classmethod
-    def start_once(cls, settings: Settings, name: str) -> "Reaper":
+    def start_once(cls, settings: Settings, name: str) -> Reaper:
         with cls._guard:
             if name not in cls._running:
                 cls._running[name] = reaper = cls(settings, name)

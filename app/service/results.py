@@ -2,7 +2,7 @@
 and CSV, and the figures of one job or of several compared.
 
 A job over several trains (an envelope) has the envelope of its trains' documents
-(:func:`solver.envelope.envelope_document`).  A succeeded job's document and its JSON are built once per
+(:func:`solver.post.envelope.envelope_document`).  A succeeded job's document and its JSON are built once per
 process and kept: they are final, so they never go stale.
 """
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-from typing import Callable
+from collections.abc import Callable
 
 from sqlalchemy.orm import Session
 
@@ -21,8 +21,9 @@ from app.core.db import SUCCEEDED, CaseRow, JobRow
 from app.service import figures
 from app.service.errors import Refused
 from app.service.jobs import job_or_404
-from solver import plots
-from solver.envelope import envelope_document, train_cases
+from solver.case import train_cases
+from solver.post import plots
+from solver.post.envelope import envelope_document
 
 _documents, _encoded = cache.LRU(64), cache.LRU(64)
 
@@ -125,7 +126,7 @@ def results_csv(session: Session, job_id: str, owner: str | None, partial: bool)
 
 
 def job_plot(session: Session, job_id: str, owner: str | None, name: str, fmt: str, partial: bool) -> bytes:
-    """The figure ``name`` of the job's results (:func:`solver.plots.figure_names`)."""
+    """The figure ``name`` of the job's results (:func:`solver.post.plots.figure_names`)."""
     doc = document(session, job_id, owner, partial)
     names = plots.figure_names(doc)
     if name not in names:
@@ -144,8 +145,8 @@ def compare_plot(session: Session, owner: str | None, job_ids: list[str], monito
     """``monitor``'s ``quantity.stat`` against speed for the jobs that have it (the speeds stored so far of
     unfinished jobs), the legend naming each case; a CaseError when none has it."""
     documents = [document(session, j, owner, partial=True) for j in job_ids]
-    kept = [(d, j) for d, j in zip(documents, job_ids)
-            if isinstance(d["monitors"].get(monitor, {}).get(quantity), dict) and stat in d["monitors"][monitor][quantity]]
+    blocks = [d["monitors"].get(monitor, {}).get(quantity) for d in documents]
+    kept = [(d, j) for d, j, block in zip(documents, job_ids, blocks) if isinstance(block, dict) and stat in block]
     if not kept:
         raise solver.CaseError([{"loc": ["query", "monitor"], "path": "$.query.monitor",
                                  "msg": f"none of these jobs has {quantity}.{stat} at a monitor {monitor!r}"}])

@@ -16,8 +16,18 @@ import solver
 import solver.study
 from app.core import cache, store
 from app.core.config import Settings
-from app.core.db import ACTIVE, CANCELLED, FAILED, QUEUED, RUNNING, SUCCEEDED, JobRow, StudyJobRow, StudyRow, \
-    session_scope
+from app.core.db import (
+    ACTIVE,
+    CANCELLED,
+    FAILED,
+    QUEUED,
+    RUNNING,
+    SUCCEEDED,
+    JobRow,
+    StudyJobRow,
+    StudyRow,
+    session_scope,
+)
 from app.models import ExampleStudiesPublic, ExampleStudyPublic, Progress, StudiesPublic, StudyPublic, VariantPublic
 from app.service import figures, jobs, results
 from app.service.errors import Refused

@@ -10,11 +10,11 @@ from sqlalchemy import func, select, update
 
 import solver
 from app.core import store
+from app.core.cache import summary_of
 from app.core.config import Settings
 from app.core.db import BlockRow, JobRow, SpeedResultRow, create_schema, session_scope, utcnow
-from app.core.cache import summary_of
 from app.service.jobs import plan
-from solver.envelope import train_cases
+from solver.case import train_cases
 from worker.blocks import run_block
 
 from .support import VERIFICATION

@@ -13,8 +13,18 @@ from concurrent.futures import ThreadPoolExecutor
 import httpx
 import pytest
 
-from .support import (EX1, SHARED_REDIS, VERIFICATION, VERIFICATION_SPEEDS, Service, assert_same_results,
-                      block_rows, reference, stored_speed_rows, wait_for)
+from .support import (
+    EX1,
+    SHARED_REDIS,
+    VERIFICATION,
+    VERIFICATION_SPEEDS,
+    Service,
+    assert_same_results,
+    block_rows,
+    reference,
+    stored_speed_rows,
+    wait_for,
+)
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,8 @@ down when a job is posted, a block that keeps killing its worker.
 
 Our own redis-server (``redis_server``), so that restarting it disturbs nobody; SQLite and PostgreSQL.  Each test
 ends with the job finished within a stated time, every speed stored exactly once, and the numbers equal to
-the CLI's sweep.  Example 1 with 6000 time steps (~0.15 s per speed) in blocks of two speeds is slow enough to kill mid-run.
+the CLI's sweep.  Example 1 with 6000 time steps (~0.15 s per speed) in blocks of two speeds is slow enough to kill
+mid-run.
 """
 
 from __future__ import annotations
@@ -14,8 +15,16 @@ import time
 
 import pytest
 
-from .support import (EX1_SLOW, SLOW_SPEEDS, Service, assert_same_results, block_rows, reference, stored_speed_rows,
-                      wait_for)
+from .support import (
+    EX1_SLOW,
+    SLOW_SPEEDS,
+    Service,
+    assert_same_results,
+    block_rows,
+    reference,
+    stored_speed_rows,
+    wait_for,
+)
 
 N_SPEEDS = 16
 RECOVERY_S = 90  # bound on a job's end after the fault: lease 3 s + reaper 0.5 s + the rerun, on a busy machine
@@ -110,7 +119,7 @@ def test_block_that_keeps_killing_its_worker_fails_the_job(store_url, redis_serv
         svc.start_worker("w1")
         job = svc.post_job({"case": EX1_SLOW, "speeds": {"start": 60.0, "stop": 74.0, "step": 2.0}})  # one block
         for attempt in (1, 2):
-            block = wait_for(lambda: (b := running_block(store_url, job["id"])) and b["attempts"] == attempt and b,
+            block = wait_for(lambda n=attempt: (b := running_block(store_url, job["id"])) and b["attempts"] == n and b,
                              30, f"attempt {attempt}", interval=0.02)
             os.kill(int(block["owner"].rsplit(":", 1)[1]), signal.SIGKILL)
         failed = svc.wait_job(job["id"], RECOVERY_S)

@@ -8,13 +8,13 @@ import copy
 import io
 import xml.etree.ElementTree as ET
 
+from conftest import case_dict
 from sqlalchemy import func, select
 
 import solver
-from solver import study as studies
 from app.core.config import get_settings
 from app.core.db import CaseRow, JobRow, StudyJobRow, StudyRow, session_scope
-from conftest import case_dict
+from solver import study as studies
 
 from .support import VERIFICATION, assert_same_results, reference, wait_for
 from .test_api import TOKEN_A, TOKEN_B, make_client  # noqa: F401  (the in-process client fixture)

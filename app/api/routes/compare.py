@@ -28,5 +28,6 @@ def compare_plot(fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDe
                  quantity: Quantity, stat: Stat) -> Response:
     """The jobs that have ``monitor``'s ``quantity.stat``, against speed (the speeds stored so far of
     unfinished jobs)."""
+    filename = f"compare-{monitor}-{quantity}-{stat}.{fmt}"
     return Response(results.compare_plot(session, owner, job, monitor, quantity, stat, fmt), media_type=MEDIA[fmt],
-                    headers={"Content-Disposition": f'attachment; filename="compare-{monitor}-{quantity}-{stat}.{fmt}"'})
+                    headers={"Content-Disposition": f'attachment; filename="{filename}"'})

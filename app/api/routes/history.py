@@ -21,8 +21,8 @@ router = APIRouter(prefix="/v1/jobs", tags=["results"])
 
 Speed = Annotated[float, Query(gt=0, description="One of the job's speeds [m/s]")]
 MaxPoints = Annotated[int, Query(ge=100, le=200_000, description="Samples per series at most")]
-Train = Annotated[str | None, Query(max_length=200, description="Of a job over several trains (an envelope): "
-                                                               "the train, by its name in the results' envelope.trains")]
+Train = Annotated[str | None, Query(max_length=200, description="Of a job over several trains (an envelope): the "
+                                                               "train, by its name in the results' envelope.trains")]
 
 
 @router.get("/{job_id}/history", responses={200: {"description": "The time history at one speed"},

@@ -1,0 +1,109 @@
+"""The direct solution path: eq. (1) assembled in full at every step.
+
+At each step the global time-dependent matrices M(t), C(t), K(t) and load
+F(t) of eq. (1) are assembled as sparse matrices — the constant structural
+and vehicle blocks plus, for every wheel on the running surface, the terms
+of eqs. 12–14 (M_rr2, C_rr1, K_rr2), 21–24 (K_vr, K_rv, C_vr, C_rv) and
+26–28 (F_v, F_r) — and the effective system of the step rule is solved by a
+sparse direct solver.  It is plain on purpose: it is the reference that the
+Woodbury path (:mod:`solver.solve.woodbury`) must reproduce.
+
+Global DOF order: the structure DOFs (:mod:`solver.model`) then the vehicle DOFs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from solver.model import Model
+from solver.model.irregularity import Irregularity, smooth
+from solver.model.kinematics import Motion, wheel_shapes
+from solver.solve.integrators import StepRule, advance
+from solver.solve.states import StateHistory
+
+
+def assemble_system(model: Model, x_lead: float, speed: float, accel: float, irregularity: Irregularity = smooth):
+    """(M, C, K, F) of eq. (1) with the leading axle at ``x_lead`` [m], speed [m/s], acceleration [m/s²]."""
+    M, C, K = _constant_blocks(model)
+    veh = model.vehicles
+    W = veh.n_wheels
+    shapes = np.zeros((W, 3, 4))
+    element = np.zeros(W, dtype=np.int64)
+    wheel_shapes(x_lead, veh.offset, model.l, model.running_dofs.shape[0], shapes, element)
+    r, r1, r2 = irregularity(x_lead + veh.offset)
+    F = np.zeros(model.n_dof)
+    trip = {"M": ([], [], []), "C": ([], [], []), "K": ([], [], [])}
+
+    def add(kind, rows, cols, block):
+        rr, cc = np.meshgrid(rows, cols, indexing="ij")
+        keep = (rr >= 0) & (cc >= 0)
+        for column, values in zip(trip[kind], (rr[keep], cc[keep], np.asarray(block)[keep])):
+            column.append(values)
+
+    n_s = model.n_structure
+    for h in np.flatnonzero(element >= 0):
+        N, N1, N2 = shapes[h]
+        d = model.running_dofs[element[h]]
+        mw, kp, cp, P = veh.m_w[h], veh.k_p[h], veh.c_p[h], veh.load[h]
+        add("M", d, d, mw * np.outer(N, N))
+        add("C", d, d, cp * np.outer(N, N) + 2 * mw * speed * np.outer(N, N1))
+        add("K", d, d, kp * np.outer(N, N) + (cp * speed + mw * accel) * np.outer(N, N1)
+            + mw * speed**2 * np.outer(N, N2))
+        F[d[d >= 0]] += (P - kp * r[h] - (cp * speed + mw * accel) * r1[h] - mw * speed**2 * r2[h]) * N[d >= 0]
+        if veh.bogie_y[h] < 0:
+            continue
+        bogie = n_s + np.array([veh.bogie_y[h], veh.bogie_theta[h]])
+        b = np.array([1.0, veh.arm[h]])  # the wheel's point on the bogie: y_t + arm·θ_t
+        add("K", bogie, d, -np.outer(b, kp * N + cp * speed * N1))
+        add("C", bogie, d, -np.outer(b, cp * N))
+        add("K", d, bogie, -kp * np.outer(N, b))
+        add("C", d, bogie, -cp * np.outer(N, b))
+        F[bogie] += b * (kp * r[h] + cp * speed * r1[h])
+
+    def total(base, kind):
+        rows, cols, vals = trip[kind]
+        if not rows:
+            return base
+        extra = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=base.shape)
+        return (base + extra).tocsc()
+
+    return total(M, "M"), total(C, "C"), total(K, "K"), F
+
+
+def _constant_blocks(model: Model):
+    """The constant parts of M, C, K of eq. (1): structure and vehicle blocks on the diagonal."""
+    veh = model.vehicles
+
+    def blocks():
+        return tuple(sp.block_diag([S, sp.csr_matrix(V)], format="csc") if veh.n_dof else S.tocsc()
+                     for S, V in ((model.M_s, veh.M), (model.C_s, veh.C), (model.K_s, veh.K)))
+
+    return model.cached("direct_blocks", blocks)
+
+
+def initial_acceleration(model: Model, motion: Motion, irregularity: Irregularity = smooth) -> np.ndarray:
+    """ü(0) from M(0) ü = F(0), the system at rest (u = u̇ = 0) with the leading axle at x = 0."""
+    M, _, _, F = assemble_system(model, 0.0, motion.v0, motion.a, irregularity)
+    if not np.any(F):
+        return np.zeros(model.n_dof)
+    return spla.spsolve(M.tocsc(), F)
+
+
+def march_direct(model: Model, motion: Motion, rule: StepRule, n_steps: int,
+                  irregularity: Irregularity = smooth) -> StateHistory:
+    """Integrate eq. (1) over ``n_steps`` steps of ``rule.dt``, assembling and solving it at every step."""
+    c = rule.coefficients
+    c0, c1, c2, c3, c4, c5 = c[4:]
+    n = model.n_dof
+    history = StateHistory.empty(n_steps, n, rule.dt)
+    u, v, a = np.zeros(n), np.zeros(n), initial_acceleration(model, motion, irregularity)
+    history.record(0, u, v, a)
+    for k in range(n_steps):
+        t_eq = (k + rule.tau) * rule.dt
+        M, C, K, F = assemble_system(model, motion.position(t_eq), motion.speed(t_eq), motion.a, irregularity)
+        rhs = F + M @ (c0 * u + c2 * v + c4 * a) + C @ (c1 * u + c3 * v + c5 * a)
+        advance(c, u, v, a, spla.spsolve((K + c0 * M + c1 * C).tocsc(), rhs))
+        history.record(k + 1, u, v, a)
+    return history
