@@ -276,8 +276,11 @@ def claim_block(session: Session, block_id: int, task_id: str, owner: str, setti
     stored = set(session.scalars(select(SpeedResultRow.speed_index).where(
         SpeedResultRow.job_id == job.id, SpeedResultRow.speed_index >= block.lo,
         SpeedResultRow.speed_index < block.hi)))
-    todo = [Todo(k, t, job.speeds[j]) for k in range(block.lo, block.hi) if k not in stored
-            for t, j in [train_and_speed(k, len(job.speeds))]]
+    todo = []
+    for k in range(block.lo, block.hi):
+        if k not in stored:
+            t, j = train_and_speed(k, len(job.speeds))
+            todo.append(Todo(k, t, job.speeds[j]))
     return Claim(block_id, block.index, job.id, job.case_id, todo, block.attempts + 1)
 
 

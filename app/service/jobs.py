@@ -64,6 +64,12 @@ def case_or_404(session: Session, case_id: str, owner: str | None) -> CaseRow:
     return row
 
 
+def store_case(settings: Settings, case: solver.Case, owner: str | None) -> CaseRow:
+    """``POST /v1/cases``: store a parsed case for the owner's jobs (``case_id``) and studies (``base_case_id``)."""
+    with session_scope(settings, write=True) as session:
+        return store.add_case(session, case.model_dump(mode="json"), owner)
+
+
 def _size(case: solver.Case, summary: dict, speeds: list[float]) -> float:
     model = cache.model_of(case)
     return float(summary["n_dof"]) * sum(time_grid(model, v).n_total for v in speeds)

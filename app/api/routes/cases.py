@@ -5,10 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter, Response
 
 from app.api.deps import CaseRequest, OwnerDep, SessionDep, SettingsDep
-from app.core import store
-from app.core.db import CaseRow, session_scope
+from app.core.db import CaseRow
 from app.models import CasePublic, ErrorPublic
-from app.service.jobs import case_or_404
+from app.service.jobs import case_or_404, store_case
 
 router = APIRouter(prefix="/v1/cases", tags=["cases"])
 
@@ -24,8 +23,7 @@ def case_public(row: CaseRow) -> CasePublic:
              responses={422: {"model": ErrorPublic, "description": "The case is not valid"}})
 def create_case(case: CaseRequest, settings: SettingsDep, owner: OwnerDep, response: Response) -> CasePublic:
     """Validate a case document (DESIGN.md section 4) and store it."""
-    with session_scope(settings, write=True) as session:
-        row = store.add_case(session, case.model_dump(mode="json"), owner)
+    row = store_case(settings, case, owner)
     response.headers["Location"] = f"/v1/cases/{row.id}"
     return case_public(row)
 
