@@ -1,4 +1,4 @@
-"""The ``ttbi`` command line (DESIGN.md section 6).
+"""The ``ttbi`` command line (README, "A sweep on the command line").
 
 Sub-commands, each a ``configure_<name>(parser)`` that declares its arguments
 and a ``run_<name>(args) -> int`` that does the work, listed in
@@ -110,7 +110,7 @@ def case_line(case) -> str:
 # --- validate ----------------------------------------------------------------
 
 def configure_validate(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("case", metavar="CASE.json", help="case document (DESIGN.md section 4)")
+    parser.add_argument("case", metavar="CASE.json", help="case document (docs/case-reference.md)")
 
 
 def run_validate(args: argparse.Namespace) -> int:
@@ -125,7 +125,7 @@ def run_validate(args: argparse.Namespace) -> int:
 # --- sweep -------------------------------------------------------------------
 
 def configure_sweep(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("case", metavar="CASE.json", help="case document (DESIGN.md section 4)")
+    parser.add_argument("case", metavar="CASE.json", help="case document (docs/case-reference.md)")
     parser.add_argument("--out", required=True, metavar="DIR", help="directory for results.json and results.csv")
     parser.add_argument("--speeds", metavar="START:STOP:STEP",
                         help="speed range in m/s, STOP inclusive (default: the case's analysis.speeds)")
@@ -236,7 +236,7 @@ def configure_plot(parser: argparse.ArgumentParser) -> None:
 
 
 def read_results(path: str) -> dict:
-    """A results document (DESIGN.md section 5) from ``path``.
+    """A results document (``ttbi schema results``) from ``path``.
 
     Raises
     ------

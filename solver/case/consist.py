@@ -1,11 +1,12 @@
 """A train resolved to its vehicles in running order: the input-level geometry of a train.
 
-Units: SI (m).  Offsets are distances behind the leading axle (≤ 0; the
+Units: SI (m, N).  Offsets are distances behind the leading axle (≤ 0; the
 train runs in +x).  Every train form of the case (``{n_vehicles, Ld}`` with
-the case's ``vehicle``, a library train, a consist of vehicles) becomes the
-same thing here: a list of vehicle blocks with the offset of each one's front
-bogie centre, and the train's length from leading to trailing axle — or, for
-a load model of bare axle forces (HSLM-A), its axle positions.
+the case's ``vehicle``, a library train, a consist of vehicles, a list of
+axles) becomes the same thing here: a list of vehicle blocks with the offset
+of each one's front bogie centre, and the train's length from leading to
+trailing axle — or, for bare axle forces (HSLM-A, ``{"axles": [...]}``), its
+axle positions and loads.
 
 Vehicles follow each other at d = L1 + L2 + L_d (bogie centre to bogie
 centre); inside a group of ``count`` equal vehicles the k-th front bogie
@@ -29,13 +30,14 @@ from solver.case.vehicle import Vehicle
 @dataclass(frozen=True)
 class Consist:
     """The vehicles of a train in running order (0 leads): ``vehicles`` pairs of (validated vehicle block,
-    offset of its front bogie centre behind the leading axle [m]); for bare axle forces (HSLM-A)
-    ``axle_positions`` from the head [m] and ``axle_load`` P [N]; ``length`` leading to trailing axle [m]."""
+    offset of its front bogie centre behind the leading axle [m]); for bare axle forces (HSLM-A, a list of
+    axles) ``axle_positions`` from the head [m] and ``axle_loads`` P_h [N]; ``length`` leading to trailing
+    axle [m]."""
 
     name: str
     vehicles: tuple[tuple[Any, float], ...]
     axle_positions: np.ndarray
-    axle_load: float
+    axle_loads: np.ndarray
     length: float
 
     @property
@@ -50,8 +52,10 @@ def table1_vehicle(model: str):
 
 
 def vehicle_groups(train, vehicle) -> list[tuple[Any, int, float]]:
-    """The train as groups ``(vehicle block, count, Ld)`` in running order (HSLM-A: none); ``vehicle`` is the
-    case's vehicle, which a ``{n_vehicles, Ld}`` train repeats."""
+    """The train as groups ``(vehicle block, count, Ld)`` in running order (bare axle forces: none); ``vehicle``
+    is the case's vehicle, which a ``{n_vehicles, Ld}`` train repeats."""
+    if train.kind == "axles":
+        return []
     if train.kind == "uniform":
         return [(vehicle, train.n_vehicles, train.Ld)]
     if train.kind == "library":
@@ -66,7 +70,10 @@ def consist_of(train, vehicle) -> Consist:
     if train.kind == "library" and train.library in HSLM_A:
         N, D, d, P = HSLM_A[train.library]
         x = hslm_a_axles(N, D, d)
-        return Consist(train.library, (), x, P, float(x[-1]))
+        return Consist(train.library, (), x, np.full(x.size, P), float(x[-1]))
+    if train.kind == "axles":
+        x = np.array([a.x for a in train.axles])
+        return Consist(train.name or "axles", (), x, np.array([a.load for a in train.axles]), float(x[-1]))
     vehicles: list[tuple[Any, float]] = []
     start, length = 0.0, 0.0
     groups = vehicle_groups(train, vehicle)
@@ -79,4 +86,4 @@ def consist_of(train, vehicle) -> Consist:
         if i + 1 < len(groups):
             start = start + g.Lt + count * d - groups[i + 1][0].geometry.Lt
     name = train.library if train.kind == "library" else train.kind
-    return Consist(name, tuple(vehicles), np.zeros(0), 0.0, length)
+    return Consist(name, tuple(vehicles), np.zeros(0), np.zeros(0), length)

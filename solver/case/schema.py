@@ -109,17 +109,58 @@ class ConsistTrain(Strict):
         return self
 
 
+#: Most axles of a train given as a list of axles (as many as a consist of 200 four-axle vehicles).
+MAX_AXLES = 800
+
+
+class Axle(Strict):
+    x: float = non_negative("m", "Distance behind the train's first axle (0 for the first, then increasing "
+                                 "towards the rear)")
+    load: float = positive("N", "Static axle load P_h, carried as a moving force")
+
+
+class AxleTrain(Strict):
+    """Any train as moving axle forces: its axles in running order, ``x`` measured backwards from the first
+    axle (x = 0 leads, every next axle further behind it), each with its static load (like HSLM-A)."""
+
+    name: str | None = Field(default=None, min_length=1, max_length=100,
+                             description="The train's name, used in the results (default train<k>)")
+    axles: list[Axle] = Field(min_length=1, max_length=MAX_AXLES, description=(
+        f"The axles from the first (x = 0) to the last, x increasing; at most {MAX_AXLES}"))
+
+    kind: ClassVar[str] = "axles"
+
+    @model_validator(mode="after")
+    def _in_running_order(self) -> AxleTrain:
+        problems = []
+        if self.axles[0].x != 0:
+            problems.append((("axles", 0, "x"), self.axles[0].x, "x is measured from the first axle: the first "
+                             f"axle is at x = 0, not {self.axles[0].x} m"))
+        for k in range(1, len(self.axles)):
+            if self.axles[k].x <= self.axles[k - 1].x:
+                problems.append((("axles", k, "x"), self.axles[k].x, (
+                    f"x must increase from axle to axle (towards the rear of the train): axle {k} at "
+                    f"{self.axles[k].x} m is not behind axle {k - 1} at {self.axles[k - 1].x} m")))
+        if problems:
+            raise ValidationError.from_exception_data(
+                "Case", [detail(loc, value, msg, "value_inconsistent") for loc, value, msg in problems])
+        return self
+
+
 def _train_form(value: Any) -> str | None:
     if isinstance(value, dict):
-        return "library" if "library" in value else "consist" if "vehicles" in value else "uniform"
+        for key, form in (("library", "library"), ("vehicles", "consist"), ("axles", "axles")):
+            if key in value:
+                return form
+        return "uniform"
     return getattr(value, "kind", None)
 
 
 AnyTrain = Annotated[
     Union[Annotated[Train, Tag("uniform")], Annotated[LibraryTrain, Tag("library")],
-          Annotated[ConsistTrain, Tag("consist")]],
+          Annotated[ConsistTrain, Tag("consist")], Annotated[AxleTrain, Tag("axles")]],
     Discriminator(_train_form, custom_error_type="train_form",
-                  custom_error_message="a train is {n_vehicles, Ld}, {library} or {vehicles: [...]}"),
+                  custom_error_message="a train is {n_vehicles, Ld}, {library}, {vehicles: [...]} or {axles: [...]}"),
 ]
 
 
@@ -443,8 +484,8 @@ class Case(Strict):
 
 
 def train_cases(case: Case) -> list[tuple[str, Case]]:
-    """(name, one-train case) for every train of ``case``: library trains by their name, others as ``train<k>``;
-    a repeated name gets ``#<k>``.  A one-train case gives itself."""
+    """(name, one-train case) for every train of ``case``: library trains and named lists of axles by their name,
+    others as ``train<k>``; a repeated name gets ``#<k>``.  A one-train case gives itself."""
     if not case.several_trains:
         return [(_train_name(case.trains[0], 0), case)]
     out, seen = [], set()
@@ -458,7 +499,9 @@ def train_cases(case: Case) -> list[tuple[str, Case]]:
 
 
 def _train_name(train: AnyTrain, k: int) -> str:
-    return train.library if train.kind == "library" else f"train{k}"
+    if train.kind == "library":
+        return train.library
+    return (train.name if train.kind == "axles" else None) or f"train{k}"
 
 
 @dataclass(frozen=True)
@@ -495,8 +538,8 @@ def _vehicle_problems(case: Case):
         yield ("vehicle",), None, ("this field is required: the train {n_vehicles, Ld} repeats the case's vehicle "
                                    "(or give a library train or a consist of vehicles)")
     elif not uniform and case.vehicle is not None:
-        yield ("vehicle",), "vehicle", ("this vehicle would not be used: a library train or a consist defines its "
-                                        "own vehicles; remove the field")
+        yield ("vehicle",), "vehicle", ("this vehicle would not be used: a library train, a consist or a list of "
+                                        "axles defines its own loads; remove the field")
 
 
 def elements_in(length: float, element_length: float) -> int | None:

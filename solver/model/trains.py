@@ -4,7 +4,7 @@ Units: SI (m, kg, s, N).  Positions along the train are *offsets* behind
 the leading axle (≤ 0, the train runs in +x); "positions from the head" in
 the load-model tables are the same distances with the sign flipped.
 
-A case's train takes one of four forms (:mod:`solver.case`):
+A case's train takes one of five forms (:mod:`solver.case`):
 
 * ``{"n_vehicles", "Ld"}`` — n copies of the case's ``vehicle`` (the paper);
 * ``{"library": "HSLM-A1"}`` … ``"HSLM-A10"`` — EN 1991-2 (6.4.6.1.1 and
@@ -15,9 +15,12 @@ A case's train takes one of four forms (:mod:`solver.case`):
 * ``{"vehicles": [...]}`` — a consist in running order, each entry a
   vehicle (``full``, ``half`` or ``moving_force``) with its own masses,
   suspensions and geometry, ``Ld`` to the next vehicle and ``count``
-  repeats.
+  repeats;
+* ``{"axles": [{"x", "load"}, ...]}`` — any train as moving axle forces:
+  x [m] behind the first axle (0, then increasing towards the rear), the
+  static axle load [N].
 
-All four resolve to one :class:`solver.case.Consist` (``case.consist()``),
+All five resolve to one :class:`solver.case.Consist` (``case.consist()``),
 and so here to one :class:`TrainLayout`.
 """
 
@@ -59,7 +62,7 @@ class CarSpec:
 @dataclass(frozen=True)
 class TrainLayout:
     """Where the axles of a train are: its vehicles (``cars``, running order) or, for a load model of bare
-    axle forces (HSLM-A), ``force_offsets`` and ``force_loads`` [m, N]; ``length`` leading to trailing axle [m]."""
+    axle forces (HSLM-A, a list of axles), ``force_offsets`` and ``force_loads`` [m, N]; ``length`` leading to trailing axle [m]."""
 
     name: str
     cars: tuple[CarSpec, ...]
@@ -92,17 +95,19 @@ def train_layout(case: Case) -> TrainLayout:
     consist = case.consist()
     x = consist.axle_positions
     return TrainLayout(consist.name, tuple(_car(spec, front) for spec, front in consist.vehicles), -x,
-                       np.full(x.size, consist.axle_load), consist.length)
+                       consist.axle_loads, consist.length)
 
 
 def train_summary(case: Case, vehicles) -> dict:
     """What the results document says about the train of a one-train case: its form (``uniform``, ``library``,
-    ``consist``), library name, vehicle models, vehicles, axles, length [m] and weight (sum of the static axle
+    ``consist``, ``axles``), library name (or the name of a list of axles), vehicle models, vehicles, axles, length [m] and weight (sum of the static axle
     loads) [N]; ``vehicles`` is the case's :class:`solver.model.vehicles.VehicleSet`."""
     train, layout = case.single_train, train_layout(case)
     out = {"kind": train.kind}
     if train.kind == "library":
         out["library"] = train.library
+    elif train.kind == "axles" and train.name:
+        out["name"] = train.name
     out.update(models=sorted({c.model for c in layout.cars}) or ["moving_force"], n_vehicles=layout.n_vehicles,
                n_axles=int(vehicles.n_wheels), length=layout.length, weight=float(vehicles.load.sum()))
     return out
@@ -114,6 +119,8 @@ def describe_train(case: Case) -> str:
     train, layout = case.single_train, train_layout(case)
     if train.kind == "library" and train.library in HSLM_A:
         return f"{train.library} ({layout.force_offsets.size} moving axle forces)"
+    if train.kind == "axles":
+        return f"{train.name or 'axle train'} ({layout.force_offsets.size} moving axle forces)"
     models = sorted({c.model for c in layout.cars})
     if len(models) == 1 and train.kind != "consist":
         name = f" {train.library}" if train.kind == "library" else ""

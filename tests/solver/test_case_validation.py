@@ -1,4 +1,4 @@
-"""Case validation (DESIGN.md section 4): every bad case is a CaseError that names the JSON path of
+"""Case validation (docs/case-reference.md): every bad case is a CaseError that names the JSON path of
 the bad field with a sentence a person understands, never a traceback; the shipped cases are valid."""
 
 import copy

@@ -1,4 +1,4 @@
-"""Bridge natural frequencies (DESIGN.md section 7) and the Rayleigh damping of eq. 20."""
+"""Bridge natural frequencies (docs/theory.md, the modes) and the Rayleigh damping of eq. 20."""
 
 import copy
 

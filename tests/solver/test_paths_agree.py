@@ -19,11 +19,14 @@ AGREE = 1e-8
 
 
 def short(name: str, **changes) -> dict:
-    """Shipped case ``name`` with 400 time steps and ``changes`` applied: ``vehicle_model``, ``track``
+    """Shipped case ``name`` with 400 time steps (no ``dt_max``), on the finite elements (a case of the modal
+    path is compared on the two finite-element paths), and ``changes`` applied: ``vehicle_model``, ``track``
     (None removes it, shifting the bridge monitors), ``rail`` (dict merged into track.rail), ``track_fields``,
     ``analysis`` (dict merged)."""
     d = copy.deepcopy(case_dict(name))
     d["analysis"]["time_steps"] = TIME_STEPS
+    d["analysis"].pop("dt_max", None)
+    d["analysis"]["solution"] = "finite_element"
     if "vehicle_model" in changes:
         d["vehicle"]["model"] = changes["vehicle_model"]
     if "track" in changes and changes["track"] is None and d["track"]:
@@ -35,7 +38,7 @@ def short(name: str, **changes) -> dict:
         d["track"]["rail"].update(changes.get("rail", {}))
         d["track"].update(changes.get("track_fields", {}))
     d["analysis"].update(changes.get("analysis", {}))
-    if d["vehicle"]["model"] == "moving_force":
+    if d.get("vehicle") and d["vehicle"]["model"] == "moving_force":
         d["monitors"] = [m for m in d["monitors"] if m["on"] != "vehicle"]
     return d
 

@@ -6,7 +6,7 @@
 * Vehicles crossing a simply supported beam without track against a modal-superposition solution with
   its own Newmark integrator: the paper's verification case (5 four-wheelset vehicles, 101 speeds) and a
   single sprung mass.
-* The resonance peaks of the verification case (DESIGN.md section 7) and its convergence in mesh and
+* The resonance peaks of the verification case (docs/paper-examples.md) and its convergence in mesh and
   time step.
 
 The 101-speed FE sweep of the verification case and its modal counterpart are computed once per module.
@@ -277,7 +277,7 @@ def test_single_sprung_mass_matches_modal_superposition():
 
 @pytest.mark.parametrize("quantity", ["displacement", "moment"])
 def test_verification_resonance_peaks(verification_sweep, quantity):
-    """DESIGN.md section 7: v_res = 95.82/n m/s.  The largest DMF peak lies at 96 ± 2 m/s (measured: 97
+    """The paper, Sect. 4: v_res = 95.82/n m/s.  The largest DMF peak lies at 96 ± 2 m/s (measured: 97
     for the displacement, 94 for the moment) and a local peak at 32 ± 2 m/s stands at least 0.02 above
     the values 6 m/s either side (measured: at 31 m/s, +0.10 / +0.12 for the displacement and
     +0.11 / +0.11 for the moment)."""

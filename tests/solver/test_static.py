@@ -1,4 +1,4 @@
-"""The static reference (DESIGN.md sections 3 and 7): beam theory, train weight, DMF → 1 as v → 0,
+"""The static reference (docs/theory.md): beam theory, train weight, DMF → 1 as v → 0,
 and symmetric static influence lines on symmetric structures."""
 
 import copy

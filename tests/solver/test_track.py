@@ -1,4 +1,4 @@
-"""The track (DESIGN.md sections 3 and 7): rail on the elastic bed against Hetényi, rail on a near-rigid
+"""The track (docs/theory.md): rail on the elastic bed against Hetényi, rail on a near-rigid
 bridge against rail on the embankment, and a vehicle on a near-rigid smooth track staying at rest."""
 
 import numpy as np

@@ -23,7 +23,7 @@ def case_public(row: CaseRow) -> CasePublic:
 @router.post("", status_code=201, response_model=CasePublic, openapi_extra=CASE_BODY,
              responses={422: {"model": ErrorPublic, "description": "The case is not valid"}})
 def create_case(body: JsonBody, settings: SettingsDep, owner: OwnerDep, response: Response) -> CasePublic:
-    """Validate a case document (DESIGN.md section 4) and store it."""
+    """Validate a case document (docs/case-reference.md) and store it."""
     case = service.parse_servable_case(body)
     with session_scope(settings, write=True) as session:
         row = store.add_case(session, case.model_dump(mode="json"), owner)

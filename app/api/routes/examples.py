@@ -1,5 +1,5 @@
 """``GET /v1/examples``: the example cases the project ships (``examples/cases/*.json``), for the
-dashboard's picker.  Each is a valid case document (DESIGN.md section 4).
+dashboard's picker.  Each is a valid case document (docs/case-reference.md).
 
 The folder is looked for beside the source tree (an editable install) and then in the working
 directory (the Docker image copies ``examples/`` to its working directory).

@@ -9,7 +9,7 @@ wheel–rail contact force over the wheels on the track [N].
 The series are those of the case's monitors.  A case that monitors no bridge
 point gets the midpoint of every span, and one that monitors no car body
 (vehicle models ``full`` and ``half``) gets the leading and trailing car
-bodies' CG, as the default monitors of DESIGN.md section 4; these come back
+bodies' CG, as the default monitors (docs/case-reference.md, `monitors`); these come back
 with ``"added": true``.  Measuring more points does not change the solution.
 
 Solving takes from milliseconds (the verification case) to seconds: one
@@ -60,7 +60,7 @@ _solving = threading.Lock()
 
 def history_case(case: solver.Case) -> tuple[solver.Case, set[str]]:
     """The case with the monitors a time history needs, and the names of those added: some deck
-    point and, for vehicles with a car body, some car body (the defaults of DESIGN.md section 4
+    point and, for vehicles with a car body, some car body (the defaults of docs/case-reference.md
     where the case monitors none)."""
     monitors = list(case.monitors or default_monitors(case))
     names = {m.name for m in monitors}

@@ -1,4 +1,4 @@
-"""Results of a job: the document of DESIGN.md section 5 as JSON, CSV and plots."""
+"""Results of a job: the results document (``ttbi schema results``) as JSON, CSV and plots."""
 
 from __future__ import annotations
 
