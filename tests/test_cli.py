@@ -14,8 +14,9 @@ import pytest
 
 from conftest import CASES, ROOT, case_dict
 
+from solver.post.results import results_schema
+
 VERIFICATION = CASES / "lou2007-verification.json"
-SCHEMA_FILE = Path(__file__).with_name("results.schema.json")
 
 
 def ttbi(*args, cwd=None) -> subprocess.CompletedProcess:
@@ -131,7 +132,7 @@ def test_sweep_writes_results_json(sweep):
     for m, d in zip(disp["max"], disp["dmf"]):
         assert math.isclose(d, m / disp["static_max"], rel_tol=1e-12)
     jsonschema = pytest.importorskip("jsonschema")
-    jsonschema.validate(document, json.loads(SCHEMA_FILE.read_text()))
+    jsonschema.validate(document, results_schema())
 
 
 def test_sweep_writes_results_csv(sweep):

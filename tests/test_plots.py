@@ -15,8 +15,8 @@ import pytest
 from matplotlib.figure import Figure
 
 from solver.post import plots
+from solver.post.results import results_schema
 
-SCHEMA_FILE = Path(__file__).with_name("results.schema.json")
 NAME = "Test <case> & 'quotes' -- costs $5"
 
 
@@ -46,12 +46,13 @@ def document(name: str = NAME, scale: float = 1.0) -> dict:
         },
         "contact": {"unit": "N", "min_force": [131e3, 130e3, 129e3], "max_force": [139e3, 141e3, 141e3]},
         "warnings": [],
+        "solver": {"version": "0+test", "n_dof": 302},
     }
 
 
 def test_the_test_document_is_a_results_document():
     jsonschema = pytest.importorskip("jsonschema")
-    jsonschema.validate(document(), json.loads(SCHEMA_FILE.read_text()))
+    jsonschema.validate(document(), results_schema())
 
 
 def test_dmf_lines_are_the_documents_values():

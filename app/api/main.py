@@ -4,7 +4,7 @@ from fastapi import APIRouter
 
 from app.api.routes import cases, jobs, results, utils
 from app.api.routes import compare, examples, history
-from app.api.routes import studies
+from app.api.routes import schemas, studies
 from app.dashboard import routes as dashboard
 
 api_router = APIRouter()
@@ -16,4 +16,5 @@ api_router.include_router(history.router)
 api_router.include_router(examples.router)
 api_router.include_router(compare.router)
 api_router.include_router(studies.router)
+api_router.include_router(schemas.router)
 api_router.include_router(dashboard.router)

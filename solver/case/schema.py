@@ -15,9 +15,10 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from functools import cache
 from typing import Annotated, Any, ClassVar, Literal, Union
 
-from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
+from pydantic import ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
 from solver.case.base import DIVISION_RTOL, DampingRatio, Strict, detail, fail, non_negative, positive
 from solver.case.consist import Consist, consist_of
@@ -34,7 +35,7 @@ class Train(Strict):
 
 
 class LibraryTrain(Strict):
-    """A named load model (:mod:`solver.trains`): EN 1991-2 HSLM-A1 … A10 as moving axle forces, or the
+    """A named load model (:mod:`solver.case.library`): EN 1991-2 HSLM-A1 … A10 as moving axle forces, or the
     paper's Table 1 train (``model`` full, half or moving_force; ``n_vehicles``, default 5)."""
 
     library: Literal[LIBRARY] = Field(description="HSLM-A1 … HSLM-A10 (EN 1991-2) or lou2007-table1")
@@ -62,15 +63,15 @@ class _InConsist(Strict):
 
 
 class ConsistFull(FullVehicle, _InConsist):
-    pass
+    """A full vehicle (paper Fig. 2) of a consist."""
 
 
 class ConsistHalf(HalfVehicle, _InConsist):
-    pass
+    """A half-vehicle pair (paper Fig. 5) of a consist."""
 
 
 class ConsistMovingForce(MovingForceVehicle, _InConsist):
-    pass
+    """A vehicle of a consist as its four static axle loads."""
 
 
 ConsistVehicle = Annotated[Union[ConsistFull, ConsistHalf, ConsistMovingForce], Field(discriminator="model")]
@@ -79,7 +80,8 @@ ConsistVehicle = Annotated[Union[ConsistFull, ConsistHalf, ConsistMovingForce], 
 class ConsistTrain(Strict):
     """Vehicles in running order (0 leads), each with its own masses, suspensions and geometry."""
 
-    vehicles: list[ConsistVehicle] = Field(min_length=1, max_length=200)
+    vehicles: list[ConsistVehicle] = Field(min_length=1, max_length=200, description=(
+        "The vehicles from the leading one, each with its model, masses, suspensions, geometry, Ld and count"))
 
     kind: ClassVar[str] = "consist"
 
@@ -114,6 +116,8 @@ MAX_AXLES = 800
 
 
 class Axle(Strict):
+    """One axle of a list of axles: where it is and what it carries."""
+
     x: float = non_negative("m", "Distance behind the train's first axle (0 for the first, then increasing "
                                  "towards the rear)")
     load: float = positive("N", "Static axle load P_h, carried as a moving force")
@@ -165,6 +169,8 @@ AnyTrain = Annotated[
 
 
 class Rail(Strict):
+    """The rail, a Bernoulli–Euler beam over the whole model (approaches and bridges)."""
+
     E: float = positive("Pa", "Young's modulus of the rail E_r")
     I: float = positive("m^4", "Second moment of area of the rail I_r")
     mass_per_length: float = positive("kg/m", "Rail mass per length m_r")
@@ -172,16 +178,22 @@ class Rail(Strict):
 
 
 class RailBed(Strict):
+    """The continuous spring–damper layer between rail and support (ground on the approaches, decks on the
+    bridges): per metre of rail."""
+
     stiffness: float = non_negative("N/m^2", "Rail-bed stiffness per length k_rb")
     damping: float = non_negative("N s/m^2", "Rail-bed damping per length c_rb")
 
 
 class Track(Strict):
+    """Rail on its bed over the approaches and the bridges; null: the wheels run on the decks directly."""
+
     left_approach: float = non_negative("m", "Track length on the left embankment")
     right_approach: float = non_negative("m", "Track length on the right embankment")
-    rail_ends: Literal["pinned", "free"] = "pinned"
-    rail: Rail
-    bed: RailBed
+    rail_ends: Literal["pinned", "free"] = Field(default="pinned", description=(
+        "The rail's ends: pinned (deflection 0) or free (on the bed only)"))
+    rail: Rail = Field(description="The rail")
+    bed: RailBed = Field(description="The rail bed")
 
     @model_validator(mode="after")
     def _rail_is_supported(self) -> Track:
@@ -192,6 +204,9 @@ class Track(Strict):
 
 
 class Bridge(Strict):
+    """One continuous deck over one or more spans, pinned at every pier and abutment; bridges follow each
+    other without gaps, in the order given."""
+
     spans: list[Annotated[float, Field(gt=0, description="Span length [m]")]] = Field(
         min_length=1, max_length=100, description="Span lengths of one continuous deck [m]"
     )
@@ -206,10 +221,14 @@ class Bridge(Strict):
 
 
 class Mesh(Strict):
+    """The finite-element mesh of rail and decks."""
+
     element_length: float = positive("m", "Length l of every rail and bridge element")
 
 
 class SpeedRange(Strict):
+    """Speeds start, start + step, …, stop (inclusive) [m/s]; at most 10 000."""
+
     start: float = positive("m/s", "First speed")
     stop: float = positive("m/s", "Last speed (inclusive)")
     step: float = positive("m/s", "Speed increment")
@@ -242,7 +261,7 @@ class WilsonTheta(Strict):
     acceleration method.
     """
 
-    method: Literal["wilson_theta"]
+    method: Literal["wilson_theta"] = Field(description="The form tag: wilson_theta")
     theta: float = Field(default=1.4, ge=1.0, le=3.0, description="Wilson θ [-]")
 
 
@@ -252,7 +271,7 @@ class Newmark(Strict):
     acceleration (β = 1/4, γ = 1/2, the default) and linear acceleration
     (β = 1/6, γ = 1/2, stable for Δt ≤ 0.551 T)."""
 
-    method: Literal["newmark"]
+    method: Literal["newmark"] = Field(description="The form tag: newmark")
     beta: float = Field(default=0.25, gt=0, le=1.0, description="Newmark β [-]")
     gamma: float = Field(default=0.5, ge=0.5, le=1.5, description="Newmark γ [-]")
 
@@ -261,15 +280,18 @@ Integrator = Annotated[Union[WilsonTheta, Newmark], Field(discriminator="method"
 
 
 class Analysis(Strict):
-    speeds: SpeedRange
+    """The speed sweep and the time integration of each passage."""
+
+    speeds: SpeedRange = Field(description="The speeds of the sweep (initial speeds where the train accelerates)")
     acceleration: float = Field(default=0.0, ge=-20, le=20, description="Train acceleration a [m/s^2]")
     time_steps: int = Field(default=2000, ge=10, le=1_000_000, description="Equal time steps over the passage [-]")
     dt_max: float | None = Field(default=None, gt=0, description="Largest time step allowed Δt_max [s]")
-    integrator: Integrator = Field(default_factory=lambda: WilsonTheta(method="wilson_theta"))
+    integrator: Integrator = Field(default_factory=lambda: WilsonTheta(method="wilson_theta"), description=(
+        "The time integrator: Wilson-θ or Newmark-β; default Wilson-θ with θ = 1.4 (the paper's)"))
     free_vibration_time: float = Field(default=0.0, ge=0, description="Free vibration after the train has left [s]")
     solution: Literal["finite_element", "modal", "auto"] = Field(default="finite_element", description=(
         "finite_element (the default); modal: the exact-in-time modal path for moving forces on simply supported "
-        "decks without track (solver.modal_fast); auto: modal where it applies, finite elements elsewhere"))
+        "decks without track (solver.solve.modal); auto: modal where it applies, finite elements elsewhere"))
 
 
 #: One-sided PSDs of vertical profile irregularity that ``psd`` irregularities synthesise (solver.irregularity).
@@ -282,7 +304,7 @@ _RAMP = Field(default=0.0, ge=0, description=(
 class ProfileIrregularity(Strict):
     """A measured profile: samples (x, r), interpolated by a cubic spline (so r′ and r″ exist)."""
 
-    kind: Literal["profile"]
+    kind: Literal["profile"] = Field(description="The form tag: profile")
     x: list[float] = Field(min_length=4, max_length=1_000_000, description="Sample positions, increasing [m]")
     r: list[Annotated[float, Field(ge=-0.1, le=0.1)]] = Field(
         min_length=4, max_length=1_000_000, description="Irregularity at x, downward positive [m]")
@@ -303,7 +325,7 @@ class PsdIrregularity(Strict):
     """A random profile synthesised from a one-sided PSD (solver.irregularity): a sum of ``n_waves``
     cosines with wavelengths in [wavelength_min, wavelength_max] and random phases from ``seed``."""
 
-    kind: Literal["psd"]
+    kind: Literal["psd"] = Field(description="The form tag: psd")
     spectrum: Literal[SPECTRA] = Field(description="german_low, german_high (high-speed track), fra_1 … fra_6")
     seed: int = Field(ge=0, le=2**63 - 1, description="Seed of the random phases [-]")
     wavelength_min: float = positive("m", "Shortest wavelength λ_min")
@@ -326,7 +348,7 @@ class PsdIrregularity(Strict):
 class SinusoidIrregularity(Strict):
     """r(x) = A sin(2πx/λ)."""
 
-    kind: Literal["sinusoid"]
+    kind: Literal["sinusoid"] = Field(description="The form tag: sinusoid")
     amplitude: float = Field(ge=-0.1, le=0.1, description="Amplitude A [m]")
     wavelength: float = positive("m", "Wavelength λ")
     ramp: float = _RAMP
@@ -336,31 +358,42 @@ IrregularitySpec = Annotated[Union[ProfileIrregularity, PsdIrregularity, Sinusoi
                              Field(discriminator="kind")]
 
 
+MONITOR_NAME = Field(min_length=1, max_length=80, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$", description=(
+    "Name of the monitor in the results: letters, digits, _ . -"))
+
+
 class BridgeMonitor(Strict):
-    name: str = Field(min_length=1, max_length=80, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
-    on: Literal["bridge"]
+    """Deflection, acceleration and bending moment of a deck at x."""
+
+    name: str = MONITOR_NAME
+    on: Literal["bridge"] = Field(description="The form tag: bridge")
     x: float = Field(ge=0, description="Position along the model [m]")
-    bridge: int | None = Field(default=None, ge=0, description="Index of the bridge, needed at a joint")
+    bridge: int | None = Field(default=None, ge=0, description="Index of the bridge (0 first), needed at a joint [-]")
 
 
 class RailMonitor(Strict):
-    name: str = Field(min_length=1, max_length=80, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
-    on: Literal["rail"]
+    """Deflection, acceleration and bending moment of the rail at x."""
+
+    name: str = MONITOR_NAME
+    on: Literal["rail"] = Field(description="The form tag: rail")
     x: float = Field(ge=0, description="Position along the model [m]")
 
 
 class VehicleMonitor(Strict):
-    name: str = Field(min_length=1, max_length=80, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.\-]*$")
-    on: Literal["vehicle"]
-    vehicle: int = Field(description="Vehicle in running order: 0 leading, -1 trailing")
-    point: Literal["cg", "rear_bogie", "front_bogie"]
+    """Vertical displacement and acceleration of a car body (full or half vehicle model)."""
+
+    name: str = MONITOR_NAME
+    on: Literal["vehicle"] = Field(description="The form tag: vehicle")
+    vehicle: int = Field(description="Vehicle in running order: 0 leading, -1 trailing [-]")
+    point: Literal["cg", "rear_bogie", "front_bogie"] = Field(description=(
+        "Point of the car body: its centre of gravity, or above the rear or front bogie centre"))
 
 
 Monitor = Annotated[Union[BridgeMonitor, RailMonitor, VehicleMonitor], Field(discriminator="on")]
 
 
 class Checks(Strict):
-    """Code checks over the speeds up to 1.2 × ``design_speed`` (EN 1991-2 6.4.6.2; :mod:`solver.checks`).
+    """Code checks over the speeds up to 1.2 × ``design_speed`` (EN 1991-2 6.4.6.2; :mod:`solver.post.checks`).
     A limit left out takes the code's value."""
 
     design_speed: float = positive("m/s", "Design (maximum line) speed v_d; checked up to 1.2 v_d")
@@ -380,26 +413,39 @@ class Checks(Strict):
         "Limit of φ'_dyn = max(y_dyn/y_stat) − 1 (EN 1991-2 6.4.6.5); none: reported only [-]"))
 
 
+def _declare_editor_schema(schema: dict) -> None:
+    """What the before-validators accept, declared in the JSON Schema: ``$schema`` and the HSLM-A family."""
+    schema["properties"] = {"$schema": {"type": "string", "description": (
+        "Where an editor finds this JSON Schema (for completion and checks); ignored by ttbi")}} | schema["properties"]
+    schema["properties"]["train"]["anyOf"].append({
+        "type": "object", "properties": {"library": {"const": "HSLM-A", "description": "The ten HSLM-A1 … A10"}},
+        "required": ["library"], "additionalProperties": False})
+
+
 class Case(Strict):
     """A whole train–track–bridge case.
 
     After parsing, the trains are one list, ``trains`` (a case given with ``train`` has a list of one);
-    each entry keeps the form it was given in ({n_vehicles, Ld}, {library}, {vehicles}) and resolves to
+    each entry keeps the form it was given in ({n_vehicles, Ld}, {library}, {vehicles}, {axles}) and resolves to
     its vehicles with :meth:`consist`.
     """
 
-    name: str = Field(min_length=1, max_length=200)
+    model_config = ConfigDict(json_schema_extra=_declare_editor_schema)
+
+    name: str = Field(min_length=1, max_length=200, description="Name of the case (in results, plots, reports)")
     vehicle: Vehicle | None = Field(default=None, description="The vehicle a {n_vehicles, Ld} train repeats")
     train: AnyTrain | None = Field(default=None, exclude=True, description=(
         "The train (input only: a case given with train holds it as trains, a list of one); or give trains"))
     trains: list[AnyTrain] = Field(default_factory=list, min_length=1, max_length=20, description=(
         "The trains over the same structure; with several the results report each and their envelope; "
         "\"train\": {\"library\": \"HSLM-A\"} stands for the ten HSLM-A1 … A10"))
-    track: Track | None
-    bridges: list[Bridge] = Field(min_length=1, max_length=50)
-    mesh: Mesh
-    analysis: Analysis
-    monitors: list[Monitor] | None = Field(default=None, max_length=200)
+    track: Track | None = Field(description="The track (rail on its bed), or null: wheels on the decks")
+    bridges: list[Bridge] = Field(min_length=1, max_length=50, description="The bridges, end to end in +x")
+    mesh: Mesh = Field(description="The mesh")
+    analysis: Analysis = Field(description="Speeds and time integration")
+    monitors: list[Monitor] | None = Field(default=None, max_length=200, description=(
+        "Points whose response the results report; default: midspan of every span (deck and rail), and the "
+        "car bodies of the first and last vehicles"))
     irregularity: IrregularitySpec | None = Field(
         default=None, description="Vertical irregularity r(x) of the running surface (rail top, or the decks "
                                   "without track); none: smooth")
@@ -459,6 +505,16 @@ class Case(Strict):
 
     @model_validator(mode="before")
     @classmethod
+    def _editor_schema(cls, data: Any) -> Any:
+        """``"$schema"`` (where an editor finds the case's JSON Schema, for completion) is accepted and dropped."""
+        if isinstance(data, dict) and "$schema" in data:
+            if not isinstance(data["$schema"], str):
+                fail(("$schema",), data["$schema"], "$schema is the address of the case's JSON Schema: a string")
+            data = {k: v for k, v in data.items() if k != "$schema"}
+        return data
+
+    @model_validator(mode="before")
+    @classmethod
     def _all_hslm_a(cls, data: Any) -> Any:
         """``"train": {"library": "HSLM-A"}`` is the ten HSLM-A trains."""
         if isinstance(data, dict) and data.get("train") == {"library": "HSLM-A"} and "trains" not in data:
@@ -481,6 +537,14 @@ class Case(Strict):
         if problems:
             raise ValidationError.from_exception_data("Case", [detail(loc, value, msg) for loc, value, msg in problems])
         return self
+
+
+@cache
+def case_json_schema() -> dict:
+    """The JSON Schema of the case document (draft 2020-12), as ``ttbi schema case`` and
+    ``GET /v1/schemas/case.json`` give it."""
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
+            "title": "ttbi case document"} | {k: v for k, v in Case.model_json_schema().items() if k != "title"}
 
 
 def train_cases(case: Case) -> list[tuple[str, Case]]:

@@ -13,6 +13,8 @@ from solver.case.base import Strict, fail, non_negative, positive
 
 
 class CarBody(Strict):
+    """The car body, on the secondary suspension."""
+
     mass: float = positive("kg", "Car-body mass m_c")
     pitch_inertia: float | None = Field(
         default=None, ge=0, description="Car-body pitch inertia J_c [kg m^2]; required by the full model"
@@ -20,20 +22,28 @@ class CarBody(Strict):
 
 
 class Bogie(Strict):
+    """Each of the two bogie frames, on the primary suspension."""
+
     mass: float = positive("kg", "Bogie-frame mass m_t")
     pitch_inertia: float = positive("kg m^2", "Bogie pitch inertia J_t")
 
 
 class Wheelset(Strict):
+    """Each of the four wheelsets, which follow the rail (no separation)."""
+
     mass: float = positive("kg", "Wheelset mass m_w")
 
 
 class Suspension(Strict):
+    """A suspension stage: per bogie (secondary) or per wheelset (primary), a spring and a viscous damper."""
+
     stiffness: float = positive("N/m", "Spring stiffness k")
     damping: float = non_negative("N s/m", "Damping coefficient c")
 
 
 class Geometry(Strict):
+    """Where bogies and wheelsets are along the vehicle."""
+
     L1: float = positive("m", "Car-body CG to rear bogie centre L1")
     L2: float = positive("m", "Car-body CG to front bogie centre L2")
     Lt: float = positive("m", "Half the bogie axle base L_t")
@@ -46,18 +56,18 @@ class Geometry(Strict):
 
 
 class _VehicleBase(Strict):
-    car_body: CarBody
-    bogie: Bogie
-    wheelset: Wheelset
-    geometry: Geometry
+    car_body: CarBody = Field(description="Car body")
+    bogie: Bogie = Field(description="Bogie frame")
+    wheelset: Wheelset = Field(description="Wheelset")
+    geometry: Geometry = Field(description="Geometry")
 
 
 class FullVehicle(_VehicleBase):
     """Paper Fig. 2: car body (y_c, θ_c), two bogies (y_t, θ_t), four wheelsets."""
 
-    model: Literal["full"]
-    primary: Suspension
-    secondary: Suspension
+    model: Literal["full"] = Field(description="The form tag: full")
+    primary: Suspension = Field(description="Primary suspension (bogie to each wheelset), k_p, c_p")
+    secondary: Suspension = Field(description="Secondary suspension (car body to each bogie), k_s, c_s")
 
     @model_validator(mode="after")
     def _needs_pitch_inertia(self) -> FullVehicle:
@@ -70,17 +80,17 @@ class FullVehicle(_VehicleBase):
 class HalfVehicle(_VehicleBase):
     """Paper Fig. 5: two two-wheelset half vehicles (y_c, y_t, θ_t) per vehicle."""
 
-    model: Literal["half"]
-    primary: Suspension
-    secondary: Suspension
+    model: Literal["half"] = Field(description="The form tag: half")
+    primary: Suspension = Field(description="Primary suspension (bogie to each wheelset), k_p, c_p")
+    secondary: Suspension = Field(description="Secondary suspension (car body to each bogie), k_s, c_s")
 
 
 class MovingForceVehicle(_VehicleBase):
     """Static axle loads P_h only; suspensions, if given, are ignored."""
 
-    model: Literal["moving_force"]
-    primary: Suspension | None = None
-    secondary: Suspension | None = None
+    model: Literal["moving_force"] = Field(description="The form tag: moving_force")
+    primary: Suspension | None = Field(default=None, description="Ignored (moving forces have no suspension)")
+    secondary: Suspension | None = Field(default=None, description="Ignored (moving forces have no suspension)")
 
 
 Vehicle = Annotated[Union[FullVehicle, HalfVehicle, MovingForceVehicle], Field(discriminator="model")]

@@ -11,7 +11,8 @@ own ``monitors`` are the envelope, per speed:
   ``dmf[i]`` is the largest train DMF at that speed, not ``max[i] / static_max``);
 
 and beside every such list ``governing_train[stat]`` names, per speed, the
-train it comes from.  Code checks (:mod:`solver.post.checks`) read the envelope
+train it comes from.  The envelope document carries the whole case (``case``, ``case_sha256``), each document of
+``per_train`` its one-train case.  Code checks (:mod:`solver.post.checks`) read the envelope
 and name the governing train.  A single-train case's document is unchanged.
 """
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 from solver.case import Case, train_cases
 from solver.model.trains import describe_train
 from solver.post.checks import evaluate_checks
+from solver.post.results import with_case
 
 LARGEST = ("max", "max_abs", "filtered_max_abs", "dmf", "dmf_min")
 SMALLEST = ("min",)
@@ -100,7 +102,7 @@ def envelope_document(case: Case, documents: list[tuple[str, dict]]) -> dict:
         document["acceleration_filter"] = first["acceleration_filter"]
     if case.checks is not None:
         document["checks"] = evaluate_checks(case, document)
-    return document
+    return with_case(document, case)
 
 
 def _grouped_warnings(documents: list[tuple[str, dict]]) -> list[str]:

@@ -1,6 +1,8 @@
 """The results document and its CSV form.
 
-Assembled from per-speed results (:func:`solver.sweep.solve_speed`) and the
+The document's shape is the JSON Schema ``results.schema.json`` beside this module (:func:`results_schema`,
+``ttbi schema results``, ``GET /v1/schemas/results.json``); it carries the case as run and its SHA-256, so
+that a report can be made from the document alone.  Assembled from per-speed results (:func:`solver.sweep.solve_speed`) and the
 speed-independent summary (:func:`solver.sweep.case_summary`), so a service
 that stores them separately assembles exactly what the CLI writes.
 
@@ -12,9 +14,13 @@ zero (|static| < 1e-12 of the larger static extreme) is null.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
+import json
 import math
+from functools import cache
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 
 from solver.case import Case
 from solver.model import default_monitors
@@ -31,6 +37,25 @@ def solver_version() -> str:
         return version("ttbi")
     except PackageNotFoundError:  # running from a source tree
         return "0+unknown"
+
+
+@cache
+def results_schema() -> dict:
+    """The JSON Schema of the results document (``results.schema.json``, shipped with the package)."""
+    return json.loads((Path(__file__).with_name("results.schema.json")).read_text(encoding="utf-8"))
+
+
+def case_sha256(document: dict) -> str:
+    """SHA-256 of a case document as canonical JSON (keys sorted, no spaces): the case's fingerprint."""
+    return hashlib.sha256(json.dumps(document, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def with_case(document: dict, case: Case) -> dict:
+    """``document`` with the case as run (defaults filled in) and its SHA-256 after the case name."""
+    run = case.model_dump(mode="json")
+    head = {k: document[k] for k in ("schema", "case_name")}
+    return head | {"case": run, "case_sha256": case_sha256(run)} | {k: v for k, v in document.items()
+                                                                     if k not in head}
 
 
 def _ratio(values: list[float], static: float, scale: float) -> list[float | None]:
@@ -100,7 +125,7 @@ def results_document(case: Case, summary: dict, per_speed: list[dict]) -> dict:
         document["acceleration_filter"] = filter_record(summary["bridge_modes"])
     if case.checks is not None:
         document["checks"] = evaluate_checks(case, document)
-    return document
+    return with_case(document, case)
 
 
 def grouped_warnings(per_speed: list[dict]) -> list[str]:

@@ -1,8 +1,6 @@
 """Code checks (solver.post.checks): the deck-acceleration filter, limits, governing speed, pass/fail."""
 
 import copy
-import json
-from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -13,8 +11,9 @@ from solver import CaseError, parse_case, run_sweep
 from solver.model.modes import filter_cutoff_hz
 from solver.post.checks import COMFORT_LIMIT, DECK_ACCELERATION_LIMIT, evaluate_checks, summary_lines
 from solver.post.signal import lowpass
+from solver.post.results import results_schema
 
-SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
+SCHEMA = results_schema()
 
 
 def test_lowpass_removes_a_sine_above_the_cutoff_and_keeps_one_below():
@@ -159,5 +158,7 @@ def test_old_cases_give_identical_numbers_with_the_filter_added():
     plain = run_sweep(parse_case(_verification(speeds=(40.0, 60.0, 20.0))))
     with_checks = run_sweep(parse_case(_verification({"design_speed": 50.0}, speeds=(40.0, 60.0, 20.0))))
     assert "checks" not in plain and "checks" in with_checks
-    del with_checks["checks"]
+    for document in (plain, with_checks):  # the case differs by its checks block
+        for key in ("checks", "case", "case_sha256"):
+            document.pop(key, None)
     assert plain == with_checks

@@ -1,7 +1,6 @@
 """Several trains over one structure: per-train documents and their envelope (solver.post.envelope)."""
 
 import json
-from pathlib import Path
 
 import jsonschema
 import pytest
@@ -9,8 +8,9 @@ from test_modal_fast import span_case
 
 from solver import CaseError, parse_case, results_csv, run_sweep
 from solver.case import HSLM_A
+from solver.post.results import results_schema
 
-SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
+SCHEMA = results_schema()
 TRAINS = ["HSLM-A1", "HSLM-A4", "HSLM-A9"]
 
 

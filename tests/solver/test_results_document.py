@@ -4,15 +4,15 @@ import csv
 import io
 import json
 import math
-from pathlib import Path
 
 import jsonschema
 import pytest
 from conftest import case_dict
 
 from solver import build_model, case_summary, parse_case, results_csv, run_sweep
+from solver.post.results import results_schema
 
-SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
+SCHEMA = results_schema()
 SPEEDS = [96.0, 40.0, 62.0]  # deliberately unsorted: the document sorts them
 
 

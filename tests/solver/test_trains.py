@@ -5,7 +5,6 @@ consist of identical vehicles gives the old numbers)."""
 
 import copy
 import json
-from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -18,9 +17,10 @@ from solver import build_model, parse_case, run_sweep, solve_speed
 from solver.case.library import HSLM_A, hslm_a_axles
 from solver.model.trains import describe_train, train_layout
 from solver.model.vehicles import G
+from solver.post.results import results_schema
 
 HSLM_DATA = json.loads((ROOT / "examples" / "data" / "hslm-a.json").read_text())["trains"]
-SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
+SCHEMA = results_schema()
 VEHICLE = case_dict("lou2007-verification")["vehicle"]
 
 
