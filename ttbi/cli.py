@@ -5,8 +5,10 @@ and a ``run_<name>(args) -> int`` that does the work, listed in
 :data:`SUBCOMMANDS` (add one there)::
 
     ttbi validate CASE.json
-    ttbi sweep CASE.json --out DIR [--speeds START:STOP:STEP] [--workers N] [--plot]
+    ttbi sweep CASE.json --out DIR [--speeds START:STOP:STEP] [--workers N] [--plot] [--xlsx]
     ttbi plot RESULTS.json --out DIR
+    ttbi report RESULTS.json --out REPORT.pdf [--case CASE.json]
+    ttbi schema case|results
     ttbi study STUDY.json --out DIR [--workers N]
     ttbi api [--host H] [--port P]
     ttbi worker [--concurrency N]
@@ -132,6 +134,8 @@ def configure_sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=_positive_int, default=1, metavar="N",
                         help="processes over the speeds (default 1)")
     parser.add_argument("--plot", action="store_true", help="also write DMF and peak figures (PNG, SVG) to DIR")
+    parser.add_argument("--xlsx", action="store_true", help="also write results.xlsx (a sheet per train, units in "
+                        "the headers)")
 
 
 def _positive_int(text: str) -> int:
@@ -165,6 +169,9 @@ def run_sweep(args: argparse.Namespace) -> int:
         document = solver.run_sweep(case, workers=args.workers, on_progress=on_progress)
     written = _write(out / "results.json", json.dumps(document, allow_nan=False, indent=1) + "\n")
     written = written and _write(out / "results.csv", solver.results_csv(document))
+    if args.xlsx:
+        from solver.post.workbook import results_xlsx
+        written = written and _write_bytes(out / "results.xlsx", results_xlsx(document))
     if not written:
         return EXIT_FAILED
     figures = _figures(document, out) if args.plot else []
@@ -172,7 +179,7 @@ def run_sweep(args: argparse.Namespace) -> int:
         return EXIT_FAILED
     for warning in document["warnings"]:
         print(f"warning: {warning}", file=sys.stderr)
-    print(f"wrote {out / 'results.json'}, {out / 'results.csv'}"
+    print(f"wrote {out / 'results.json'}, {out / 'results.csv'}" + (f", {out / 'results.xlsx'}" if args.xlsx else "")
           + (f" and {len(figures)} figures" if figures else "") + f" ({len(document['speeds'])} speeds)")
     for line in summary_lines(document):
         print(line)
@@ -210,8 +217,12 @@ def _out_dir(path: str) -> Path | None:
 
 
 def _write(path: Path, text: str) -> bool:
+    return _write_bytes(path, text.encode("utf-8"))
+
+
+def _write_bytes(path: Path, data: bytes) -> bool:
     try:
-        path.write_text(text, encoding="utf-8")
+        path.write_bytes(data)
     except OSError as exc:
         print(f"ttbi: cannot write {path}: {exc.strerror or exc}", file=sys.stderr)
         return False
@@ -271,6 +282,53 @@ def run_plot(args: argparse.Namespace) -> int:
     if figures is None:
         return EXIT_FAILED
     print(f"wrote {len(figures)} figures to {out}")
+    return EXIT_OK
+
+
+# --- report ------------------------------------------------------------------
+
+def configure_report(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("results", metavar="RESULTS.json", help="results document written by `ttbi sweep` (it "
+                        "carries its case)")
+    parser.add_argument("--out", required=True, metavar="REPORT.pdf", help="the PDF to write")
+    parser.add_argument("--case", metavar="CASE.json", help="the case, for results that do not carry it")
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """The calculation report (solver.post.report) of a results document."""
+    from solver.post.report import ReportError, report_pdf
+
+    try:
+        document = read_results(args.results)
+        case = json.loads(_read_bytes(args.case)) if args.case else None
+        pdf = report_pdf(document, case)
+    except InputError as exc:
+        return _report(exc, f"{args.results} cannot be reported")
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        return _report(InputError([("$", f"malformed JSON: {exc}")]), f"{args.case} is not a case")
+    except ReportError as exc:
+        return _report(InputError([("$.case", str(exc))]), f"{args.results} cannot be reported")
+    out = Path(args.out)
+    if out.parent != Path() and _out_dir(str(out.parent)) is None:
+        return EXIT_FAILED
+    if not _write_bytes(out, pdf):
+        return EXIT_FAILED
+    print(f"wrote {out} ({len(pdf) / 1e3:.0f} kB, {len(document['speeds'])} speeds)")
+    return EXIT_OK
+
+
+# --- schema ------------------------------------------------------------------
+
+def configure_schema(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("document", choices=("case", "results"), help="which document's JSON Schema to print")
+
+
+def run_schema(args: argparse.Namespace) -> int:
+    from solver.case.schema import case_json_schema
+    from solver.post.results import results_schema
+
+    schema = case_json_schema() if args.document == "case" else results_schema()
+    print(json.dumps(schema, indent=1, ensure_ascii=False))
     return EXIT_OK
 
 
@@ -353,6 +411,8 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "validate": Subcommand("check a case document; exit 2 with its errors", configure_validate, run_validate),
     "sweep": Subcommand("run a speed sweep and write results.json and results.csv", configure_sweep, run_sweep),
     "plot": Subcommand("write DMF and peak-versus-speed figures from results.json", configure_plot, run_plot),
+    "report": Subcommand("write the calculation report (PDF) of results.json", configure_report, run_report),
+    "schema": Subcommand("print the JSON Schema of the case or the results document", configure_schema, run_schema),
     "study": Subcommand("run a parametric study locally: each variant's results and overlay figures",
                         configure_study, run_study),
     "api": Subcommand("run the REST API (configured by TTBI_* variables)", configure_api, run_api),

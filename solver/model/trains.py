@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.case import Case
+from solver.case.consist import vehicle_groups
 from solver.case.library import HSLM_A
 
 
@@ -126,3 +127,41 @@ def describe_train(case: Case) -> str:
         name = f" {train.library}" if train.kind == "library" else ""
         return f"{layout.n_vehicles} × {models[0]}{name} vehicle"
     return f"consist of {layout.n_vehicles} vehicles ({', '.join(models)})"
+
+
+#: Axles closer than this belong to one bogie (or one axle group) when a train is given by its axles [m].
+BOGIE_SPAN = 4.0
+
+
+def characteristic_length(case: Case) -> tuple[float | None, str]:
+    """The distance d [m] at which the loads of the train of a one-train case repeat, for the resonance speeds
+    v = d·f/n, and how it was found (or why there is none).
+
+    Vehicles: d = L1 + L2 + L_d, where every coupled vehicle has the same; bare axle forces (HSLM-A, a list of
+    axles): the most frequent distance between neighbouring bogie centres (axles closer than
+    :data:`BOGIE_SPAN` form a bogie), the coach length of an articulated train."""
+    consist = case.consist()
+    if consist.vehicles:
+        groups = vehicle_groups(case.single_train, case.vehicle)
+        coupled = [(spec.geometry, Ld) for k, (spec, count, Ld) in enumerate(groups)
+                   if count > 1 or k + 1 < len(groups)]  # followed by another vehicle
+        lengths = {round(g.L1 + g.L2 + Ld, 9) for g, Ld in coupled}
+        if len(lengths) != 1:
+            return None, ("the train has a single vehicle" if not lengths else
+                          "the coupled vehicles differ in length")
+        g, Ld = coupled[0]
+        return lengths.pop(), f"d = L1 + L2 + Ld = {g.L1:g} + {g.L2:g} + {Ld:g} m"
+    x = consist.axle_positions
+    breaks = np.flatnonzero(np.diff(x) > BOGIE_SPAN) + 1
+    centres = [float(np.mean(group)) for group in np.split(x, breaks)]
+    if len(centres) < 3:
+        return None, "the train has fewer than three axle groups"
+    spacings, counts = np.unique(np.round(np.diff(centres), 6), return_counts=True)
+    d = float(spacings[np.argmax(counts)])
+    return d, f"d = {d:g} m, the most frequent distance between neighbouring bogie centres"
+
+
+def resonance_speeds(d: float, frequency_hz: float, count: int = 8) -> list[float]:
+    """v_n = d·f/n [m/s], n = 1 … ``count``: the speeds at which loads repeating every d [m] excite a mode
+    of frequency f [Hz] every n-th period."""
+    return [d * frequency_hz / n for n in range(1, count + 1)]

@@ -28,6 +28,7 @@ def job_public(job: JobRow, done: int) -> JobPublic:
                      speeds=job.speeds, size=job.size, created_at=job.created_at, started_at=job.started_at,
                      finished_at=job.finished_at, error=job.error,
                      links={"self": base, "results": f"{base}/results", "csv": f"{base}/results.csv",
+                            "xlsx": f"{base}/results.xlsx", "report": f"{base}/report.pdf",
                             "case": f"/v1/cases/{job.case_id}"})
 
 

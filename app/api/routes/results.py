@@ -1,4 +1,5 @@
-"""Results of a job: the results document (``ttbi schema results``) as JSON, CSV and plots."""
+"""Results of a job: the results document (``ttbi schema results``) as JSON, CSV, xlsx, plots and the
+calculation report (PDF)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from fastapi.responses import Response
 
 import solver
 from solver.post import plots
+from solver.post.report import report_pdf
+from solver.post.workbook import results_xlsx
 from app import service
 from app.api.deps import OwnerDep, SessionDep
 from app.api.routes.jobs import job_or_404
@@ -56,6 +59,30 @@ def read_results_csv(job_id: str, session: SessionDep, owner: OwnerDep, partial:
     text = service.safe_csv(solver.results_csv(document(session, job_id, owner, partial)))
     return Response(text, media_type="text/csv; charset=utf-8",
                     headers={"Content-Disposition": f'attachment; filename="{job_id}.csv"'})
+
+
+XLSX = "application/vnd.openxmlformats-officedocument.spreadsheetml.sheet"
+_reports = service.LRU(16)  # a succeeded job's report is final: rendered once per process
+
+
+@router.get("/{job_id}/results.xlsx", response_class=Response, responses={**ERRORS, 200: {"content": {XLSX: {}}}})
+def read_results_xlsx(job_id: str, session: SessionDep, owner: OwnerDep, partial: Partial = False) -> Response:
+    """A summary sheet, the results (of an envelope: with the governing trains) and a sheet per train."""
+    return Response(results_xlsx(document(session, job_id, owner, partial)), media_type=XLSX,
+                    headers={"Content-Disposition": f'attachment; filename="{job_id}.xlsx"'})
+
+
+@router.get("/{job_id}/report.pdf", response_class=Response,
+            responses={**ERRORS, 200: {"content": {"application/pdf": {}}}})
+def read_report(job_id: str, session: SessionDep, owner: OwnerDep, partial: Partial = False) -> Response:
+    """The calculation report: inputs, model, code checks, per monitor its peaks and figures, warnings."""
+    job, done = _job(session, job_id, owner, partial)
+
+    def render() -> bytes:
+        return report_pdf(_document(session, job, done))
+    pdf = _reports.get(job.id, render) if job.status == SUCCEEDED else render()
+    return Response(pdf, media_type="application/pdf",
+                    headers={"Content-Disposition": f'inline; filename="{job_id}.pdf"'})
 
 
 MEDIA = {"png": "image/png", "svg": "image/svg+xml"}
