@@ -1,4 +1,5 @@
-"""The ``ttbi`` command line, run as a real subprocess: validate, sweep (with plots), plot."""
+"""The ``ttbi`` command line, run as a real subprocess: validate, sweep (with plots and xlsx), plot, report,
+schema."""
 
 import csv
 import io
@@ -111,7 +112,7 @@ def test_sweep_refuses_a_bad_case(tmp_path):
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
-    run = ttbi("sweep", VERIFICATION, "--out", out, "--speeds", "90:100:5", "--workers", "2", "--plot")
+    run = ttbi("sweep", VERIFICATION, "--out", out, "--speeds", "90:100:5", "--workers", "2", "--plot", "--xlsx")
     return run, out
 
 
@@ -164,3 +165,45 @@ def test_plot_from_results_json(sweep, tmp_path):
         f"{n}.{f}" for n in FIGURES for f in ("png", "svg"))
     run = ttbi("plot", VERIFICATION, "--out", tmp_path / "nothing")
     assert run.returncode == 2 and "$.schema: not a results document" in run.stderr
+
+
+def test_sweep_writes_results_xlsx(sweep):
+    from openpyxl import load_workbook
+
+    _, out = sweep
+    document = json.loads((out / "results.json").read_text())
+    book = load_workbook(out / "results.xlsx", read_only=True)
+    assert book.sheetnames == ["summary", "results"]
+    rows = list(book["results"].iter_rows(values_only=True))
+    header, data = rows[0], rows[1:]
+    assert header[:2] == ("speed [m/s]", "speed [km/h]") and [r[1] for r in data] == pytest.approx([324, 342, 360])
+    dmf = data and [r[header.index("bridge_mid.displacement.dmf [-]")] for r in data]
+    assert dmf == pytest.approx(document["monitors"]["bridge_mid"]["displacement"]["dmf"], rel=1e-14)
+    summary = {r[0]: r[1] for r in book["summary"].iter_rows(values_only=True) if r and r[0]}
+    assert summary["case SHA-256"] == document["case_sha256"]
+
+
+def test_report_from_the_sweeps_results(sweep, tmp_path):
+    _, out = sweep
+    document = json.loads((out / "results.json").read_text())
+    run = ttbi("report", out / "results.json", "--out", tmp_path / "filed" / "report.pdf")
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.startswith(f"wrote {tmp_path / 'filed' / 'report.pdf'}")
+    pdf = (tmp_path / "filed" / "report.pdf").read_bytes()
+    assert pdf.startswith(b"%PDF-")
+    if shutil.which("pdftotext"):
+        text = subprocess.run(["pdftotext", str(tmp_path / "filed" / "report.pdf"), "-"], capture_output=True,
+                              text=True, check=True).stdout
+        assert document["case_sha256"] in "".join(text.split()) and "Calculation report" in text
+    run = ttbi("report", out / "results.csv", "--out", tmp_path / "no.pdf")
+    assert run.returncode == 2 and "malformed JSON" in run.stderr and not (tmp_path / "no.pdf").exists()
+
+
+@pytest.mark.parametrize("which", ["case", "results"])
+def test_schema_prints_the_json_schema(which):
+    from solver.case.schema import case_json_schema
+
+    run = ttbi("schema", which)
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout) == (case_json_schema() if which == "case" else results_schema())
+    assert ttbi("schema", "study").returncode == 2
