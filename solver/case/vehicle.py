@@ -5,7 +5,7 @@ Units: SI (m, kg, s, N).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
@@ -93,5 +93,5 @@ class MovingForceVehicle(_VehicleBase):
     secondary: Suspension | None = Field(default=None, description="Ignored (moving forces have no suspension)")
 
 
-Vehicle = Annotated[Union[FullVehicle, HalfVehicle, MovingForceVehicle], Field(discriminator="model")]
+Vehicle = Annotated[FullVehicle | HalfVehicle | MovingForceVehicle, Field(discriminator="model")]
 

@@ -4,11 +4,11 @@ import json
 
 import jsonschema
 import pytest
-from test_modal_fast import span_case
 
 from solver import CaseError, parse_case, results_csv, run_sweep
 from solver.case import HSLM_A
 from solver.post.results import results_schema
+from tests.solver.solve.test_modal_path import span_case
 
 SCHEMA = results_schema()
 TRAINS = ["HSLM-A1", "HSLM-A4", "HSLM-A9"]

@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from matplotlib.figure import Figure
 
 from solver.post import plots
@@ -156,12 +157,13 @@ def test_figure_names_and_written_files(tmp_path):
             assert path.read_bytes()[:4] == b"\x89PNG"
         else:
             ET.parse(path)
-    assert "contact force [N]" in "".join(ET.fromstring(plots.render_figure(doc, "contact-force-peak", "svg")).itertext())
+    svg = plots.render_figure(doc, "contact-force-peak", "svg")
+    assert "contact force [N]" in "".join(ET.fromstring(svg).itertext())
 
 
 def test_no_pyplot_is_imported():
-    code = ("import sys, solver.post.plots as p; from tests.test_plots import document; "
+    code = ("import sys, solver.post.plots as p; from tests.solver.post.test_plots import document; "
             "p.render_figure(document(), 'bridge_mid-displacement-dmf', 'png'); "
             "sys.exit('matplotlib.pyplot' in sys.modules)")
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[3]
     subprocess.run([sys.executable, "-c", code], cwd=root, check=True, timeout=120)

@@ -12,7 +12,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-
 from conftest import CASES, ROOT, case_dict
 
 from solver.post.results import results_schema
