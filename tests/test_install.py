@@ -11,7 +11,6 @@ Each builds a virtual environment of its own (minutes): ``pytest -m "not install
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -20,9 +19,9 @@ from pathlib import Path
 
 import httpx
 import pytest
-
 from conftest import ROOT, case_dict
-from service.support import free_port, reference, stop_group, wait_for
+
+from tests.service.support import free_port, reference, stop_group, wait_for
 
 pytestmark = pytest.mark.install
 

@@ -63,7 +63,8 @@ class CarSpec:
 @dataclass(frozen=True)
 class TrainLayout:
     """Where the axles of a train are: its vehicles (``cars``, running order) or, for a load model of bare
-    axle forces (HSLM-A, a list of axles), ``force_offsets`` and ``force_loads`` [m, N]; ``length`` leading to trailing axle [m]."""
+    axle forces (HSLM-A, a list of axles), ``force_offsets`` and ``force_loads`` [m, N]; ``length`` leading to
+    trailing axle [m]."""
 
     name: str
     cars: tuple[CarSpec, ...]
@@ -101,8 +102,8 @@ def train_layout(case: Case) -> TrainLayout:
 
 def train_summary(case: Case, vehicles) -> dict:
     """What the results document says about the train of a one-train case: its form (``uniform``, ``library``,
-    ``consist``, ``axles``), library name (or the name of a list of axles), vehicle models, vehicles, axles, length [m] and weight (sum of the static axle
-    loads) [N]; ``vehicles`` is the case's :class:`solver.model.vehicles.VehicleSet`."""
+    ``consist``, ``axles``), library name (or the name of a list of axles), vehicle models, vehicles, axles,
+    length [m] and weight (sum of the static axle loads) [N]; ``vehicles`` is the case's :class:`solver.model.vehicles.VehicleSet`."""
     train, layout = case.single_train, train_layout(case)
     out = {"kind": train.kind}
     if train.kind == "library":

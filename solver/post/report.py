@@ -226,7 +226,8 @@ def _peak_rows(document: dict, monitor: str) -> list[list[str]]:
             i = max((k for k, v in enumerate(values) if v is not None), key=lambda k: values[k])
             unit = "" if stat == "dmf" else plots.PRETTY_UNITS.get(block["unit"], block["unit"])
             static = block.get("static_max") if stat == "max" else None
-            rows.append([f"{quantity} {plots.STAT_LABELS.get(stat, stat) if stat != 'filtered_max_abs' else 'max |a| filtered'}",
+            label = "max |a| filtered" if stat == "filtered_max_abs" else plots.STAT_LABELS.get(stat, stat)
+            rows.append([f"{quantity} {label}",
                          f"{number(values[i])} {unit}", speed_text(document["speeds"][i]),
                          "" if static is None else f"{number(static)} {unit}"])
     return rows

@@ -2,8 +2,8 @@
 
 The document's shape is the JSON Schema ``results.schema.json`` beside this module (:func:`results_schema`,
 ``ttbi schema results``, ``GET /v1/schemas/results.json``); it carries the case as run and its SHA-256, so
-that a report can be made from the document alone.  Assembled from per-speed results (:func:`solver.sweep.solve_speed`) and the
-speed-independent summary (:func:`solver.sweep.case_summary`), so a service
+that a report can be made from the document alone.  Assembled from per-speed results
+(:func:`solver.sweep.solve_speed`) and the speed-independent summary (:func:`solver.sweep.case_summary`), so a service
 that stores them separately assembles exactly what the CLI writes.
 
 DMF = (maximum dynamic value)/static_max and, for hogging responses,

@@ -9,15 +9,15 @@ from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import Response
 
 import solver
-from solver.post import plots
-from solver.post.report import report_pdf
-from solver.post.workbook import results_xlsx
 from app import service
 from app.api.deps import OwnerDep, SessionDep
 from app.api.routes.jobs import job_or_404
 from app.core import store
 from app.core.db import SUCCEEDED, CaseRow, JobRow
 from app.models import ErrorPublic
+from solver.post import plots
+from solver.post.report import report_pdf
+from solver.post.workbook import results_xlsx
 
 router = APIRouter(prefix="/v1/jobs", tags=["results"])
 

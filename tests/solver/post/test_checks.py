@@ -9,8 +9,8 @@ from conftest import case_dict
 from solver import CaseError, parse_case, run_sweep
 from solver.model.modes import filter_cutoff_hz
 from solver.post.checks import COMFORT_LIMIT, DECK_ACCELERATION_LIMIT, evaluate_checks, summary_lines
-from solver.post.signal import lowpass
 from solver.post.results import results_schema
+from solver.post.signal import lowpass
 
 SCHEMA = results_schema()
 

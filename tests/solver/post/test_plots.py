@@ -1,6 +1,5 @@
 """solver.post.plots on a small hand-made results document: labels with units, line data, files, no pyplot."""
 
-import json
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -12,7 +11,6 @@ matplotlib.use("Agg")
 
 import numpy as np
 import pytest
-from conftest import ROOT
 from matplotlib.figure import Figure
 
 from solver.post import plots
