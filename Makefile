@@ -28,6 +28,7 @@ lint: install
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 	$(BIN)/python scripts/check_imports.py
+	$(BIN)/python scripts/case_reference.py --check
 
 sweep-example: install
 	$(BIN)/ttbi sweep examples/cases/lou2007-ex1-full.json --out out/ex1 --workers 2 --plot

@@ -1,4 +1,4 @@
-"""The results document (DESIGN.md section 5) from run_sweep, and its CSV form."""
+"""The results document (solver/post/results.schema.json) from run_sweep, and its CSV form."""
 
 import csv
 import io
