@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 from urllib.parse import urlsplit
 
+from app.cli import run_api
 from app.core.config import get_settings
 
 
@@ -77,7 +78,6 @@ def main() -> None:
     worker = subprocess.Popen([sys.executable, "-c", "from worker.cli import run_worker; run_worker()"],
                               start_new_session=True)
     try:
-        from app.cli import run_api
         run_api()
     finally:
         for proc in (worker, redis):

@@ -103,7 +103,8 @@ def train_layout(case: Case) -> TrainLayout:
 def train_summary(case: Case, vehicles) -> dict:
     """What the results document says about the train of a one-train case: its form (``uniform``, ``library``,
     ``consist``, ``axles``), library name (or the name of a list of axles), vehicle models, vehicles, axles,
-    length [m] and weight (sum of the static axle loads) [N]; ``vehicles`` is the case's :class:`solver.model.vehicles.VehicleSet`."""
+    length [m] and weight (sum of the static axle loads) [N]; ``vehicles`` is the case's
+    :class:`solver.model.vehicles.VehicleSet`."""
     train, layout = case.single_train, train_layout(case)
     out = {"kind": train.kind}
     if train.kind == "library":

@@ -24,10 +24,9 @@ from contextlib import closing
 from pathlib import Path
 
 import httpx
-import pytest
+from conftest import case_dict
 
 import solver
-from conftest import case_dict
 
 ROOT = Path(__file__).resolve().parents[2]
 PG_ADMIN = os.environ.get("TTBI_TEST_PG", "postgresql://postgres@127.0.0.1:5432/test")

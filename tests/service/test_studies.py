@@ -8,13 +8,13 @@ import copy
 import io
 import xml.etree.ElementTree as ET
 
+from conftest import case_dict
 from sqlalchemy import func, select
 
 import solver
-from app.core import studies
 from app.core.config import get_settings
 from app.core.db import CaseRow, JobRow, StudyJobRow, StudyRow, session_scope
-from conftest import case_dict
+from solver import study as studies
 
 from .support import VERIFICATION, assert_same_results, reference, wait_for
 from .test_api import TOKEN_A, TOKEN_B, make_client  # noqa: F401  (the in-process client fixture)
@@ -178,7 +178,7 @@ def test_cli_study_writes_each_variant_and_the_overlays(tmp_path):
 
 
 def test_setters_and_the_aggregated_status():
-    from app.api.routes.studies import aggregate
+    from app.service.studies import aggregate
 
     doc = {"bridges": [{"spans": [30.0], "E": 1.0}], "track": None, "vehicle": {"model": "full"}}
     assert studies.apply_set(doc, "bridges[-1].E", 2.0) is None and doc["bridges"][0]["E"] == 2.0

@@ -20,7 +20,7 @@ import threading
 from app.core import store
 from app.core.config import Settings
 from app.core.db import session_scope
-from worker.dispatch import send_blocks
+from app.service.dispatch import send_blocks
 
 log = logging.getLogger(__name__)
 
@@ -41,7 +41,7 @@ def reap_once(settings: Settings, holder: str) -> list[int] | None:
 
 
 class Reaper(threading.Thread):
-    _running: dict[str, "Reaper"] = {}
+    _running: dict[str, Reaper] = {}
     _guard = threading.Lock()
 
     def __init__(self, settings: Settings, name: str):
@@ -58,7 +58,7 @@ class Reaper(threading.Thread):
                 log.exception("reaper pass failed")
 
     @classmethod
-    def start_once(cls, settings: Settings, name: str) -> "Reaper":
+    def start_once(cls, settings: Settings, name: str) -> Reaper:
         with cls._guard:
             if name not in cls._running:
                 cls._running[name] = reaper = cls(settings, name)
