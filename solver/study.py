@@ -44,7 +44,7 @@ from solver.case import Case, CaseError, SpeedRange, describe_errors, json_path,
 from solver.post import plots
 
 MAX_VARIATIONS = 20
-FIELDS = {"name", "description", "base", "base_case_id", "base_example", "speeds", "variations"}
+FIELDS = {"$schema", "name", "description", "base", "base_case_id", "base_example", "speeds", "variations"}
 QUANTITIES = ("displacement", "acceleration", "moment")
 STATS = ("dmf", "dmf_min", "max", "min", "max_abs")
 _ROOTS = (Path(__file__).resolve().parents[1] / "examples", Path("examples"))
@@ -124,15 +124,6 @@ def apply_set(document: dict, path: str, value: Any) -> str | None:
     return None
 
 
-def _variant_case(document: dict) -> Case:
-    """The variant's case; a list of trains (an envelope over trains) is refused at ``$.trains``."""
-    case = parse_case(document)
-    if case.several_trains:
-        raise CaseError([_error(["trains"], "a study runs one train per variant: submit an envelope over several "
-                                            "trains (trains, or the HSLM-A family) as a job")])
-    return case
-
-
 def _base(study: dict, resolve_case_id: Callable[[str], dict | None] | None, errors: list[dict]) -> dict | None:
     """The base case document of the study (``base``, ``base_example`` or ``base_case_id``); its problems are
     appended to ``errors``."""
@@ -195,7 +186,7 @@ def _variant(i: int, variation: Any, labels: list, base: dict | None, speeds: di
     if speeds is not None and isinstance(document.get("analysis"), dict):
         document["analysis"]["speeds"] = speeds
     try:
-        case = _variant_case(document)
+        case = parse_case(document)  # one train, or an envelope over several
     except CaseError as exc:
         errors += [_error([*loc, "case", *e["loc"]], f"variant {i} ({label}): {e['msg']}") for e in exc.errors]
         return None

@@ -250,7 +250,7 @@ def test_openapi_and_docs(client):
 
 def test_a_list_of_trains_is_accepted_as_an_envelope_job(client):
     """An envelope over trains is a case like any other: stored, and a job of trains × speeds speed indices
-    (its results are checked end to end in test_envelope); a study still runs one train per variant."""
+    (its results are checked end to end in test_envelope); a study's variants may be envelopes too."""
     case = {k: v for k, v in VERIFICATION.items() if k not in ("vehicle", "train", "monitors")}
     case["trains"] = [{"library": "HSLM-A1"}, {"library": "HSLM-A2"}]
     r = client.post("/v1/cases", json=case)
@@ -262,4 +262,5 @@ def test_a_list_of_trains_is_accepted_as_an_envelope_job(client):
     study = {"name": "envelope study", "base": case, "speeds": {"start": 90.0, "stop": 91.0, "step": 1.0},
              "variations": [{"label": "a", "set": {"bridges[0].damping_ratio": 0.01}}]}
     r = client.post("/v1/studies", json=study)
-    assert r.status_code == 422 and "trains" in r.json()["errors"][0]["path"], r.text
+    assert r.status_code == 202, r.text
+    assert r.json()["variants"][0]["job"]["progress"] == {"done": 0, "total": 4}  # 2 trains × 2 speeds

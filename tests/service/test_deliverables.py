@@ -1,13 +1,15 @@
 """What engineers file, over real HTTP with real workers (the service of test_e2e, SQLite and PostgreSQL):
 the calculation report (``report.pdf``, read back with pdftotext), the spreadsheet (``results.xlsx``, read
-back with openpyxl), the JSON Schemas, and the AVE example — a train given by its axles — in an envelope
-with HSLM-A1."""
+back with openpyxl), the JSON Schemas, the AVE example — a train given by its axles — in an envelope with
+HSLM-A1, and a study whose variants are such envelopes."""
 
 from __future__ import annotations
 
 import io
+import json
 import shutil
 import subprocess
+import sys
 
 import jsonschema
 import pytest
@@ -17,7 +19,7 @@ from openpyxl import load_workbook
 from solver.case.schema import case_json_schema
 from solver.post.results import results_schema
 
-from .support import assert_same_results, reference
+from .support import ROOT, assert_same_results, reference, wait_for
 from .test_e2e import service  # noqa: F401  (the API and two workers, once per database)
 
 AVE = case_dict("ave-20m-simple-span")
@@ -101,3 +103,41 @@ def test_unfinished_and_unknown_jobs(service):  # noqa: F811
     assert partial.status_code == 200 and partial.content.startswith(b"PK")
     for route in ("report.pdf", "results.xlsx"):
         assert service.client.get(f"/v1/jobs/nope/{route}").status_code == 404
+
+
+def envelope_variant(label: str, damping: float) -> dict:
+    """The case of a variant of :data:`STUDY`: its label in the name, its damping, the study's speeds."""
+    bridges = [{**ENVELOPE["bridges"][0], "damping_ratio": damping}]
+    return {**ENVELOPE, "name": f"{ENVELOPE['name']} [{label}]", "bridges": bridges,
+            "analysis": {**ENVELOPE["analysis"], "speeds": SPEEDS}}
+
+
+STUDY = {"name": "HSLM-A1 and the AVE, deck damping", "base": ENVELOPE, "speeds": SPEEDS,
+         "variations": [{"label": "ζ = 1 %", "set": {"bridges[0].damping_ratio": 0.01}},
+                        {"label": "ζ = 2 %", "set": {}}]}
+
+
+def test_a_study_whose_variants_are_envelopes(service, tmp_path):  # noqa: F811
+    r = service.client.post("/v1/studies", json=STUDY)
+    assert r.status_code == 202, r.text
+    study_id = r.json()["id"]
+    assert r.json()["progress"]["total"] == 2 * 2 * 3  # variants × trains × speeds
+    done = wait_for(lambda: (s := service.client.get(f"/v1/studies/{study_id}").json())["status"]
+                    in ("succeeded", "failed") and s, 180, "the study", interval=0.5)
+    assert done["status"] == "succeeded", done
+    comparison = service.client.get(f"/v1/studies/{study_id}/comparison").json()
+    for variant, (label, damping) in zip(comparison["variants"], (("ζ = 1 %", 0.01), ("ζ = 2 %", 0.02))):
+        assert variant["results"]["envelope"]["trains"] == ["HSLM-A1", "AVE"]
+        assert_same_results(variant["results"], reference(envelope_variant(label, damping), SPEEDS))
+    png = service.client.get(f"/v1/studies/{study_id}/plots/midspan-displacement-dmf.png")
+    assert png.status_code == 200 and png.content.startswith(b"\x89PNG")
+
+    path = tmp_path / "study.json"  # the same study on the command line
+    path.write_text(json.dumps(STUDY), encoding="utf-8")
+    run = subprocess.run([sys.executable, "-m", "ttbi", "study", str(path), "--out", str(tmp_path / "out")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    written = json.loads((tmp_path / "out" / "comparison.json").read_text())
+    for variant, (label, damping) in zip(written["variants"], (("ζ = 1 %", 0.01), ("ζ = 2 %", 0.02))):
+        results = json.loads((tmp_path / "out" / variant["folder"] / "results.json").read_text())
+        assert_same_results(results, reference(envelope_variant(label, damping), SPEEDS))
