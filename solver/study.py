@@ -15,7 +15,7 @@ case's top (``vehicle.model``, ``bridges[0].damping_ratio``); the value
 replaces what is there (a whole object or list too: ``"bridges": [...]``).
 The last key may be new (an optional field); every key before it and every
 index must exist.  Each variant is then validated as a whole case
-(:func:`solver.case.parse_case`), runs one train, and its name becomes
+(:func:`solver.case.parse_case`; one train or an envelope over several), and its name becomes
 ``<base name> [<label>]`` unless ``set`` gives ``name``.
 
 Errors come as one list (``{"loc", "path", "msg"}``, like a case's), each

@@ -87,3 +87,25 @@ def test_the_service_commands_name_the_extras_in_one_line(base_env, command):
     assert refused.stdout == ""
     lines = refused.stderr.splitlines()
     assert len(lines) == 1 and "pip install 'ttbi[service]'" in lines[0] and "Traceback" not in refused.stderr
+
+
+def test_sweep_plot_report_and_schema_run_on_the_base_install(base_env, tmp_path):
+    """What an engineer files comes from the base install too: results.xlsx, figures, the PDF report (fpdf2 and
+    openpyxl are base dependencies) and the JSON Schemas."""
+    case = ROOT / "examples" / "cases" / "ave-20m-simple-span.json"
+    out = tmp_path / "ave"
+    swept = run(base_env / "ttbi", "sweep", case, "--out", out, "--speeds", "90:96:3", "--xlsx", "--plot")
+    assert swept.returncode == 0, swept.stderr[-3000:]
+    document = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    expected = solver.run_sweep(solver.parse_case(case.read_text(encoding="utf-8")), speeds=[90.0, 93.0, 96.0])
+    assert document["monitors"]["midspan"]["displacement"]["max"] == pytest.approx(
+        expected["monitors"]["midspan"]["displacement"]["max"], rel=1e-9)
+    assert (out / "results.xlsx").read_bytes().startswith(b"PK") and (out / "midspan-displacement-dmf.svg").is_file()
+    plotted = run(base_env / "ttbi", "plot", out / "results.json", "--out", tmp_path / "figures")
+    assert plotted.returncode == 0, plotted.stderr[-3000:]
+    reported = run(base_env / "ttbi", "report", out / "results.json", "--out", tmp_path / "report.pdf")
+    assert reported.returncode == 0, reported.stderr[-3000:]
+    assert (tmp_path / "report.pdf").read_bytes().startswith(b"%PDF-")
+    for which in ("case", "results"):
+        schema = run(base_env / "ttbi", "schema", which)
+        assert schema.returncode == 0 and json.loads(schema.stdout)["$schema"].startswith("https://json-schema.org/")
