@@ -1,5 +1,5 @@
-"""Results of jobs: the results document (:func:`solver.results_document`) from the stored speeds, as JSON
-and CSV, and the figures of one job or of several compared.
+"""Results of jobs: the results document (:func:`solver.results_document`) from the stored speeds, as JSON,
+CSV and xlsx, the calculation report (PDF), and the figures of one job or of several compared.
 
 A job over several trains (an envelope) has the envelope of its trains' documents
 (:func:`solver.post.envelope.envelope_document`).  A succeeded job's document and its JSON are built once per
@@ -24,8 +24,10 @@ from app.service.jobs import job_or_404
 from solver.case import train_cases
 from solver.post import plots
 from solver.post.envelope import envelope_document
+from solver.post.report import report_pdf
+from solver.post.workbook import results_xlsx
 
-_documents, _encoded = cache.LRU(64), cache.LRU(64)
+_documents, _encoded, _reports = cache.LRU(64), cache.LRU(64), cache.LRU(16)
 
 
 def is_envelope(job: JobRow) -> bool:
@@ -123,6 +125,21 @@ def safe_csv(text: str) -> str:
 def results_csv(session: Session, job_id: str, owner: str | None, partial: bool) -> str:
     """One row per speed (:func:`solver.results_csv`); text cells never start a formula."""
     return safe_csv(solver.results_csv(document(session, job_id, owner, partial)))
+
+
+def results_workbook(session: Session, job_id: str, owner: str | None, partial: bool) -> bytes:
+    """The results as xlsx (:func:`solver.post.workbook.results_xlsx`): a summary, the results, a sheet per
+    train."""
+    return results_xlsx(document(session, job_id, owner, partial))
+
+
+def job_report(session: Session, job_id: str, owner: str | None, partial: bool) -> bytes:
+    """The calculation report (:func:`solver.post.report.report_pdf`); a succeeded job's is rendered once."""
+    job, done = _finished(session, job_id, owner, partial)
+
+    def render() -> bytes:
+        return report_pdf(_document(session, job, done))
+    return _reports.get(job.id, render) if job.status == SUCCEEDED else render()
 
 
 def job_plot(session: Session, job_id: str, owner: str | None, name: str, fmt: str, partial: bool) -> bytes:

@@ -22,7 +22,7 @@ def case_public(row: CaseRow) -> CasePublic:
 @router.post("", status_code=201, response_model=CasePublic, openapi_extra=CASE_BODY,
              responses={422: {"model": ErrorPublic, "description": "The case is not valid"}})
 def create_case(case: CaseRequest, settings: SettingsDep, owner: OwnerDep, response: Response) -> CasePublic:
-    """Validate a case document (DESIGN.md section 4) and store it."""
+    """Validate a case document (docs/case-reference.md) and store it."""
     row = store_case(settings, case, owner)
     response.headers["Location"] = f"/v1/cases/{row.id}"
     return case_public(row)

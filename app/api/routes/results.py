@@ -1,4 +1,5 @@
-"""Results of a job: the document of DESIGN.md section 5 as JSON, CSV and plots (:mod:`app.service.results`)."""
+"""Results of a job: the results document (``ttbi schema results``) as JSON, CSV, xlsx and plots, and the
+calculation report (PDF) (:mod:`app.service.results`)."""
 
 from __future__ import annotations
 
@@ -26,6 +27,25 @@ def read_results_csv(job_id: str, session: SessionDep, owner: OwnerDep, partial:
     """One row per speed; text cells never start a formula."""
     return Response(results.results_csv(session, job_id, owner, partial), media_type="text/csv; charset=utf-8",
                     headers={"Content-Disposition": f'attachment; filename="{job_id}.csv"'})
+
+
+XLSX = "application/vnd.openxmlformats-officedocument.spreadsheetml.sheet"
+
+
+@router.get("/{job_id}/results.xlsx", response_class=Response,
+            responses={**RESULT_ERRORS, 200: {"content": {XLSX: {}}}})
+def read_results_xlsx(job_id: str, session: SessionDep, owner: OwnerDep, partial: Partial = False) -> Response:
+    """A summary sheet, the results (of an envelope: with the governing trains) and a sheet per train."""
+    return Response(results.results_workbook(session, job_id, owner, partial), media_type=XLSX,
+                    headers={"Content-Disposition": f'attachment; filename="{job_id}.xlsx"'})
+
+
+@router.get("/{job_id}/report.pdf", response_class=Response,
+            responses={**RESULT_ERRORS, 200: {"content": {"application/pdf": {}}}})
+def read_report(job_id: str, session: SessionDep, owner: OwnerDep, partial: Partial = False) -> Response:
+    """The calculation report: inputs, model, code checks, per monitor its peaks and figures, warnings."""
+    return Response(results.job_report(session, job_id, owner, partial), media_type="application/pdf",
+                    headers={"Content-Disposition": f'inline; filename="{job_id}.pdf"'})
 
 
 @router.get("/{job_id}/plots/{name}.{fmt}", response_class=Response,
