@@ -4,8 +4,8 @@ The API works in SI: displacement m, acceleration m/s², bending moment N m, for
 An engineer reads a deflection in mm, a moment in kN·m, a force in kN and a design speed in km/h,
 so the dashboard shows those (:data:`UNITS`; speeds in m/s with km/h beside them), and the PNG and
 SVG it downloads are drawn in the same units: :func:`in_units` scales a results document before
-:mod:`solver.post.plots` draws it, and :func:`figure_bytes` adds a km/h axis along the top of every plot
-against speed.  A figure filed from the dashboard reads as the screen did.
+:mod:`solver.post.plots` draws it, and :func:`add_kmh_axis` adds a km/h axis along the top of every plot
+against speed (:func:`app.service.figures.render`).  A figure filed from the dashboard reads as the screen did.
 
 ``GET /dashboard/config.json`` (app/dashboard/routes.py) hands :data:`UNITS` to the page, so the
 screen and the downloads take their units from here.
@@ -84,11 +84,4 @@ def add_kmh_axis(ax: Axes) -> Axes:
     top.set_xlabel("train speed v [km/h]", fontsize=8)
     top.tick_params(labelsize=8)
     return top
-
-
-def figure_bytes(ax: Axes, fmt: str, units: Units) -> bytes:
-    """A plot against speed as ``png`` or ``svg`` bytes; in ``display`` units with the km/h axis."""
-    if units == "display":
-        add_kmh_axis(ax)
-    return plots.figure_bytes(ax.figure, fmt)
 

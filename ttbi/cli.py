@@ -1,12 +1,14 @@
-"""The ``ttbi`` command line (DESIGN.md section 6).
+"""The ``ttbi`` command line (README, "A sweep on the command line").
 
 Sub-commands, each a ``configure_<name>(parser)`` that declares its arguments
 and a ``run_<name>(args) -> int`` that does the work, listed in
 :data:`SUBCOMMANDS` (add one there)::
 
     ttbi validate CASE.json
-    ttbi sweep CASE.json --out DIR [--speeds START:STOP:STEP] [--workers N] [--plot]
+    ttbi sweep CASE.json --out DIR [--speeds START:STOP:STEP] [--workers N] [--plot] [--xlsx]
     ttbi plot RESULTS.json --out DIR
+    ttbi report RESULTS.json --out REPORT.pdf [--case CASE.json]
+    ttbi schema case|results
     ttbi study STUDY.json --out DIR [--workers N]
     ttbi api [--host H] [--port P]
     ttbi worker [--concurrency N]
@@ -16,11 +18,16 @@ file, a bad ``--speeds``), each problem printed to stderr as one line
 ``<json path>: <message>`` without a traceback; 1 when the output cannot be
 written.  Progress and messages go to stderr, results to files, one-line
 summaries to stdout.
+
+``validate``, ``sweep``, ``plot`` and ``study`` need only the base install
+(``pip install ttbi``); ``api`` and ``worker`` need the service extras and,
+without them, say so in one line and exit 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import sys
@@ -29,6 +36,8 @@ from pathlib import Path
 from typing import NamedTuple
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: Modules of the ``service`` extra that ``ttbi api`` and ``ttbi worker`` import.
+SERVICE_MODULES = ("fastapi", "uvicorn", "pydantic_settings", "sqlalchemy", "celery", "redis")
 
 
 class InputError(Exception):
@@ -111,7 +120,7 @@ def case_line(case) -> str:
 # --- validate ----------------------------------------------------------------
 
 def configure_validate(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("case", metavar="CASE.json", help="case document (DESIGN.md section 4)")
+    parser.add_argument("case", metavar="CASE.json", help="case document (docs/case-reference.md)")
 
 
 def run_validate(args: argparse.Namespace) -> int:
@@ -126,13 +135,15 @@ def run_validate(args: argparse.Namespace) -> int:
 # --- sweep -------------------------------------------------------------------
 
 def configure_sweep(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("case", metavar="CASE.json", help="case document (DESIGN.md section 4)")
+    parser.add_argument("case", metavar="CASE.json", help="case document (docs/case-reference.md)")
     parser.add_argument("--out", required=True, metavar="DIR", help="directory for results.json and results.csv")
     parser.add_argument("--speeds", metavar="START:STOP:STEP",
                         help="speed range in m/s, STOP inclusive (default: the case's analysis.speeds)")
     parser.add_argument("--workers", type=_positive_int, default=1, metavar="N",
                         help="processes over the speeds (default 1)")
     parser.add_argument("--plot", action="store_true", help="also write DMF and peak figures (PNG, SVG) to DIR")
+    parser.add_argument("--xlsx", action="store_true", help="also write results.xlsx (a sheet per train, units in "
+                        "the headers)")
 
 
 def _positive_int(text: str) -> int:
@@ -166,6 +177,9 @@ def run_sweep(args: argparse.Namespace) -> int:
         document = solver.run_sweep(case, workers=args.workers, on_progress=on_progress)
     written = _write(out / "results.json", json.dumps(document, allow_nan=False, indent=1) + "\n")
     written = written and _write(out / "results.csv", solver.results_csv(document))
+    if args.xlsx:
+        from solver.post.workbook import results_xlsx
+        written = written and _write_bytes(out / "results.xlsx", results_xlsx(document))
     if not written:
         return EXIT_FAILED
     figures = _figures(document, out) if args.plot else []
@@ -173,7 +187,7 @@ def run_sweep(args: argparse.Namespace) -> int:
         return EXIT_FAILED
     for warning in document["warnings"]:
         print(f"warning: {warning}", file=sys.stderr)
-    print(f"wrote {out / 'results.json'}, {out / 'results.csv'}"
+    print(f"wrote {out / 'results.json'}, {out / 'results.csv'}" + (f", {out / 'results.xlsx'}" if args.xlsx else "")
           + (f" and {len(figures)} figures" if figures else "") + f" ({len(document['speeds'])} speeds)")
     for line in summary_lines(document):
         print(line)
@@ -212,8 +226,12 @@ def _out_dir(path: str) -> Path | None:
 
 
 def _write(path: Path, text: str) -> bool:
+    return _write_bytes(path, text.encode("utf-8"))
+
+
+def _write_bytes(path: Path, data: bytes) -> bool:
     try:
-        path.write_text(text, encoding="utf-8")
+        path.write_bytes(data)
     except OSError as exc:
         print(f"ttbi: cannot write {path}: {exc.strerror or exc}", file=sys.stderr)
         return False
@@ -238,7 +256,7 @@ def configure_plot(parser: argparse.ArgumentParser) -> None:
 
 
 def read_results(path: str) -> dict:
-    """A results document (DESIGN.md section 5) from ``path``.
+    """A results document (``ttbi schema results``) from ``path``.
 
     Raises
     ------
@@ -276,6 +294,53 @@ def run_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# --- report ------------------------------------------------------------------
+
+def configure_report(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("results", metavar="RESULTS.json", help="results document written by `ttbi sweep` (it "
+                        "carries its case)")
+    parser.add_argument("--out", required=True, metavar="REPORT.pdf", help="the PDF to write")
+    parser.add_argument("--case", metavar="CASE.json", help="the case, for results that do not carry it")
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """The calculation report (solver.post.report) of a results document."""
+    from solver.post.report import ReportError, report_pdf
+
+    try:
+        document = read_results(args.results)
+        case = json.loads(_read_bytes(args.case)) if args.case else None
+        pdf = report_pdf(document, case)
+    except InputError as exc:
+        return _report(exc, f"{args.results} cannot be reported")
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        return _report(InputError([("$", f"malformed JSON: {exc}")]), f"{args.case} is not a case")
+    except ReportError as exc:
+        return _report(InputError([("$.case", str(exc))]), f"{args.results} cannot be reported")
+    out = Path(args.out)
+    if out.parent != Path() and _out_dir(str(out.parent)) is None:
+        return EXIT_FAILED
+    if not _write_bytes(out, pdf):
+        return EXIT_FAILED
+    print(f"wrote {out} ({len(pdf) / 1e3:.0f} kB, {len(document['speeds'])} speeds)")
+    return EXIT_OK
+
+
+# --- schema ------------------------------------------------------------------
+
+def configure_schema(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("document", choices=("case", "results"), help="which document's JSON Schema to print")
+
+
+def run_schema(args: argparse.Namespace) -> int:
+    from solver.case.schema import case_json_schema
+    from solver.post.results import results_schema
+
+    schema = case_json_schema() if args.document == "case" else results_schema()
+    print(json.dumps(schema, indent=1, ensure_ascii=False))
+    return EXIT_OK
+
+
 # --- study -------------------------------------------------------------------
 
 def configure_study(parser: argparse.ArgumentParser) -> None:
@@ -287,9 +352,9 @@ def configure_study(parser: argparse.ArgumentParser) -> None:
 
 
 def run_study(args: argparse.Namespace) -> int:
-    """One ``run_sweep`` per variant, then the overlays (app.core.studies)."""
+    """One ``run_sweep`` per variant, then the overlays (:mod:`solver.study`)."""
     import solver
-    from app.core import studies
+    from solver import study as studies
 
     try:
         study, variants = studies.expand(json.loads(_read_bytes(args.study)))
@@ -327,8 +392,19 @@ def configure_api(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", type=_positive_int, help="port (default TTBI_API_PORT, 8000)")
 
 
+def _without_service_extras(command: str) -> bool:
+    """True (after one line saying what to install) when a module of the service extra is missing."""
+    missing = [name for name in SERVICE_MODULES if importlib.util.find_spec(name) is None]
+    if missing:
+        print(f"ttbi {command} needs the service extras ({', '.join(missing)} not installed): "
+              f"pip install 'ttbi[service]'", file=sys.stderr)
+    return bool(missing)
+
+
 def run_api(args: argparse.Namespace) -> int:
-    from app.cli import run_api as serve
+    if _without_service_extras("api"):
+        return EXIT_BAD_INPUT
+    from app.cli import run_api as serve  # the service extras, imported only for this command
     serve(args.host, args.port)
     return EXIT_OK
 
@@ -339,7 +415,9 @@ def configure_worker(parser: argparse.ArgumentParser) -> None:
 
 
 def run_worker(args: argparse.Namespace) -> int:
-    from worker.cli import run_worker as work
+    if _without_service_extras("worker"):
+        return EXIT_BAD_INPUT
+    from worker.cli import run_worker as work  # the service extras, imported only for this command
     work(args.concurrency)
     return EXIT_OK
 
@@ -355,6 +433,8 @@ SUBCOMMANDS: dict[str, Subcommand] = {
     "validate": Subcommand("check a case document; exit 2 with its errors", configure_validate, run_validate),
     "sweep": Subcommand("run a speed sweep and write results.json and results.csv", configure_sweep, run_sweep),
     "plot": Subcommand("write DMF and peak-versus-speed figures from results.json", configure_plot, run_plot),
+    "report": Subcommand("write the calculation report (PDF) of results.json", configure_report, run_report),
+    "schema": Subcommand("print the JSON Schema of the case or the results document", configure_schema, run_schema),
     "study": Subcommand("run a parametric study locally: each variant's results and overlay figures",
                         configure_study, run_study),
     "api": Subcommand("run the REST API (configured by TTBI_* variables)", configure_api, run_api),

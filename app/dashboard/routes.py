@@ -37,7 +37,7 @@ from fastapi import APIRouter, HTTPException, Request
 from fastapi.responses import FileResponse, Response
 
 from app import display
-from app.api.routes.history import PANELS
+from app.service.figures import PANELS
 from solver.case import HSLM_A, LIBRARY
 from solver.post import plots
 

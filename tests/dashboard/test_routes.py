@@ -12,8 +12,8 @@ import pytest
 from conftest import case_dict
 
 from app import display
-from app.api.routes.history import PANELS
 from app.dashboard.routes import STATIC
+from app.service.figures import PANELS
 from solver.case import LIBRARY
 from solver.post import plots
 

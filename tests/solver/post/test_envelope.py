@@ -1,16 +1,16 @@
 """Several trains over one structure: per-train documents and their envelope (solver.post.envelope)."""
 
 import json
-from pathlib import Path
 
 import jsonschema
 import pytest
 
 from solver import CaseError, parse_case, results_csv, run_sweep
 from solver.case import HSLM_A
+from solver.post.results import results_schema
 from tests.solver.solve.test_modal_path import span_case
 
-SCHEMA = json.loads((Path(__file__).resolve().parents[2] / "results.schema.json").read_text())
+SCHEMA = results_schema()
 TRAINS = ["HSLM-A1", "HSLM-A4", "HSLM-A9"]
 
 

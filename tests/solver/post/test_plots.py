@@ -1,6 +1,5 @@
 """solver.post.plots on a small hand-made results document: labels with units, line data, files, no pyplot."""
 
-import json
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -12,12 +11,11 @@ matplotlib.use("Agg")
 
 import numpy as np
 import pytest
-from conftest import ROOT
 from matplotlib.figure import Figure
 
 from solver.post import plots
+from solver.post.results import results_schema
 
-SCHEMA_FILE = ROOT / "tests" / "results.schema.json"
 NAME = "Test <case> & 'quotes' -- costs $5"
 
 
@@ -47,12 +45,13 @@ def document(name: str = NAME, scale: float = 1.0) -> dict:
         },
         "contact": {"unit": "N", "min_force": [131e3, 130e3, 129e3], "max_force": [139e3, 141e3, 141e3]},
         "warnings": [],
+        "solver": {"version": "0+test", "n_dof": 302},
     }
 
 
 def test_the_test_document_is_a_results_document():
     jsonschema = pytest.importorskip("jsonschema")
-    jsonschema.validate(document(), json.loads(SCHEMA_FILE.read_text()))
+    jsonschema.validate(document(), results_schema())
 
 
 def test_dmf_lines_are_the_documents_values():

@@ -67,6 +67,7 @@ export function trainForm(caseDoc) {
   const train = getPath(caseDoc, path);
   if (train && typeof train === "object" && "library" in train) return "library";
   if (train && typeof train === "object" && "vehicles" in train) return "consist";
+  if (train && typeof train === "object" && "axles" in train) return "axles";
   return "uniform";
 }
 
@@ -94,6 +95,11 @@ function trainGroup(caseDoc) {
         { path: [...at, "n_vehicles"], label: "Vehicles", unit: "–", type: INT, optional: true },
       ],
     };
+  }
+  if (form === "axles") {
+    const n = Array.isArray(theTrain(caseDoc).axles) ? theTrain(caseDoc).axles.length : 0;
+    return { legend: "Train (axle forces)", cols: 1, note: `${n} axles by position and load: edit them in the case JSON.`,
+             fields: [] };
   }
   if (form === "consist") {
     const n = (theTrain(caseDoc).vehicles || []).reduce((sum, v) => sum + (Number(v && v.count) || 1), 0);

@@ -95,6 +95,7 @@ function figureData(doc, figure) {
 function vehicleLength(caseDoc) {
   const form = trainForm(caseDoc);
   if (form === "several") return { why: "the case runs several trains" };
+  if (form === "axles") return { why: "the train is given by its axles, not by vehicles of one length" };
   const train = theTrain(caseDoc);
   if (form === "library") {
     return { why: `the train is the load model ${train.library}, whose lengths the case does not give` };
