@@ -98,8 +98,8 @@ function trainGroup(caseDoc) {
   }
   if (form === "axles") {
     const n = Array.isArray(theTrain(caseDoc).axles) ? theTrain(caseDoc).axles.length : 0;
-    return { legend: "Train (axle forces)", cols: 1, note: `${n} axles by position and load: edit them in the case JSON.`,
-             fields: [] };
+    const note = `${n} axles by position and load: edit them in the case JSON.`;
+    return { legend: "Train (axle forces)", cols: 1, note, fields: [] };
   }
   if (form === "consist") {
     const n = (theTrain(caseDoc).vehicles || []).reduce((sum, v) => sum + (Number(v && v.count) || 1), 0);
