@@ -32,9 +32,10 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 from solver import build_model, parse_case, run_sweep, solve_speed  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-L, MASS, F1, ZETA = 20.0, 15_000.0, 5.0, 0.02
-EI = MASS * (2 * math.pi * F1 * L ** 2 / math.pi ** 2) ** 2
-E = 3.0e10
+#: The envelope as one case (``"solution": "auto"``), as ``ttbi sweep`` runs it (bench/bench_process.py).
+CASE = ROOT / "bench" / "cases" / "hslm-a-20m-envelope.json"
+L, MASS, F1 = 20.0, 15_000.0, 5.0
+EI = MASS * (2 * math.pi * F1 * L ** 2 / math.pi ** 2) ** 2  # the case's E I
 TRAINS = [f"HSLM-A{i}" for i in range(1, 11)]
 KMH = 1 / 3.6
 PEAKS = (("displacement", "max"), ("moment", "max"), ("acceleration", "max_abs"), ("acceleration", "filtered_max_abs"))
@@ -42,14 +43,16 @@ PEAKS = (("displacement", "max"), ("moment", "max"), ("acceleration", "max_abs")
 
 def bench_case(l: float = 1.0, dt: float = 1e-3, solution: str = "modal", speeds_kmh=(120.0, 400.0, 5.0),
                trains=TRAINS) -> dict:
+    """:data:`CASE` (the envelope as a user runs it) with element length ``l``, Δt ≤ ``dt``, ``solution``,
+    the speeds ``(start, stop, step)`` in km/h and ``trains``."""
     start, stop, step = speeds_kmh
-    return {"name": f"HSLM-A envelope, 20 m simply supported span, f1 = 5 Hz ({solution}, l = {l} m, dt = {dt} s)",
-            "trains": [{"library": t} for t in trains], "track": None,
-            "bridges": [{"spans": [L], "E": E, "I": EI / E, "mass_per_length": MASS, "damping_ratio": ZETA}],
-            "mesh": {"element_length": l},
-            "analysis": {"speeds": {"start": start * KMH, "stop": stop * KMH, "step": step * KMH},
-                         "time_steps": 10, "dt_max": dt, "solution": solution},
-            "monitors": [{"name": "midspan", "on": "bridge", "x": L / 2}]}
+    case = json.loads(CASE.read_text())
+    case["name"] = f"HSLM-A envelope, 20 m simply supported span, f1 = 5 Hz ({solution}, l = {l} m, dt = {dt} s)"
+    case["trains"] = [{"library": t} for t in trains]
+    case["mesh"]["element_length"] = l
+    case["analysis"].update(speeds={"start": start * KMH, "stop": stop * KMH, "step": step * KMH}, dt_max=dt,
+                            solution=solution)
+    return case
 
 
 def peaks(document: dict) -> dict:

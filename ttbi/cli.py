@@ -95,14 +95,13 @@ def parse_speeds(text: str) -> tuple[float, float, float]:
 
 def case_line(case) -> str:
     """One line describing a valid case."""
-    from solver.post.envelope import describe_trains
-    from solver.model.trains import describe_train
+    from solver.case.describe import describe_trains
 
     s = case.analysis.speeds
     spans = " + ".join("/".join(f"{x:g}" for x in b.spans) for b in case.bridges)
     track = (f"track {case.track.left_approach:g} + {case.bridges_length:g} + {case.track.right_approach:g} m"
              if case.track else "no track")
-    trains = describe_trains(case) if case.several_trains else describe_train(case)
+    trains = describe_trains(case)
     return (f"{case.name!r}: {trains}, bridges {spans} m, {track}, "
             f"l = {case.mesh.element_length:g} m, {s.count} speeds {s.start:g}–{s.stop:g} m/s")
 

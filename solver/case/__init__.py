@@ -2,13 +2,15 @@
 
 A case is parsed once, by :func:`parse_case` (or ``Case.model_validate``), into
 :class:`Case`; everything above reads that.  This package imports nothing of
-the solver but itself (pydantic, numpy, and the train library's data).
+the solver but itself (pydantic and the train library's data; not numpy, so that ``ttbi validate``
+stays light).
 
 * :mod:`solver.case.base` — strict models, errors at a JSON path;
 * :mod:`solver.case.library` — the train library's data (HSLM-A, Table 1);
 * :mod:`solver.case.vehicle` — the vehicle models;
 * :mod:`solver.case.consist` — a train resolved to its vehicles in running order;
-* :mod:`solver.case.schema` — the case and its consistency rules.
+* :mod:`solver.case.schema` — the case and its consistency rules;
+* :mod:`solver.case.describe` — one-line descriptions of a case's trains.
 """
 
 from solver.case.base import DIVISION_RTOL

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 from pydantic import TypeAdapter
 
 from solver.case.library import HSLM_A, LOU2007_LD, LOU2007_N_VEHICLES, LOU2007_TABLE1, hslm_a_axles
@@ -34,7 +33,7 @@ class Consist:
 
     name: str
     vehicles: tuple[tuple[Any, float], ...]
-    axle_positions: np.ndarray
+    axle_positions: tuple[float, ...]
     axle_load: float
     length: float
 
@@ -66,7 +65,7 @@ def consist_of(train, vehicle) -> Consist:
     if train.kind == "library" and train.library in HSLM_A:
         N, D, d, P = HSLM_A[train.library]
         x = hslm_a_axles(N, D, d)
-        return Consist(train.library, (), x, P, float(x[-1]))
+        return Consist(train.library, (), x, P, x[-1])
     vehicles: list[tuple[Any, float]] = []
     start, length = 0.0, 0.0
     groups = vehicle_groups(train, vehicle)
@@ -79,4 +78,4 @@ def consist_of(train, vehicle) -> Consist:
         if i + 1 < len(groups):
             start = start + g.Lt + count * d - groups[i + 1][0].geometry.Lt
     name = train.library if train.kind == "library" else train.kind
-    return Consist(name, tuple(vehicles), np.zeros(0), 0.0, length)
+    return Consist(name, tuple(vehicles), (), 0.0, length)

@@ -16,8 +16,6 @@ that the last axle is at 2c + (N + 2) D (HSLM-A1: 37.525 + 20 · 18 = 397.525 m)
 
 from __future__ import annotations
 
-import numpy as np
-
 #: EN 1991-2 Table 6.3: HSLM-A name → (N coaches, coach length D [m], bogie axle spacing d [m], point force P [N]).
 HSLM_A: dict[str, tuple[int, float, float, float]] = {
     "HSLM-A1": (18, 18.0, 2.0, 170e3),
@@ -51,11 +49,11 @@ LOU2007_N_VEHICLES, LOU2007_LD = 5, 6.0
 LIBRARY = tuple(HSLM_A) + ("lou2007-table1",)
 
 
-def hslm_a_axles(N: int, D: float, d: float) -> np.ndarray:
+def hslm_a_axles(N: int, D: float, d: float) -> tuple[float, ...]:
     """Axle positions from the head [m] of an HSLM-A train with N coaches of length D, bogie axle spacing d.
 
     >>> x = hslm_a_axles(18, 18.0, 2.0)
-    >>> x.size, float(x[-1])
+    >>> len(x), x[-1]
     (50, 397.525)
     """
     first = HSLM_POWER_CAR[-1] + HSLM_GAP  # the end coach's first axle
@@ -63,4 +61,4 @@ def hslm_a_axles(N: int, D: float, d: float) -> np.ndarray:
     coupling = HSLM_POWER_CAR[-1] + HSLM_GAP / 2
     shared = [coupling + k * D + s * d / 2 for k in range(1, N + 2) for s in (-1.0, 1.0)]
     last = 2 * coupling + (N + 2) * D
-    return np.array(front + shared + [last - x for x in reversed(front)])
+    return tuple(front + shared + [last - x for x in reversed(front)])

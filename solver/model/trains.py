@@ -28,7 +28,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.case import Case
-from solver.case.library import HSLM_A
 
 
 @dataclass(frozen=True)
@@ -90,7 +89,7 @@ def _car(spec, front: float) -> CarSpec:
 def train_layout(case: Case) -> TrainLayout:
     """The axle layout of the train of a one-train case (:meth:`solver.case.Case.consist`)."""
     consist = case.consist()
-    x = consist.axle_positions
+    x = np.array(consist.axle_positions, dtype=float)
     return TrainLayout(consist.name, tuple(_car(spec, front) for spec, front in consist.vehicles), -x,
                        np.full(x.size, consist.axle_load), consist.length)
 
@@ -106,16 +105,3 @@ def train_summary(case: Case, vehicles) -> dict:
     out.update(models=sorted({c.model for c in layout.cars}) or ["moving_force"], n_vehicles=layout.n_vehicles,
                n_axles=int(vehicles.n_wheels), length=layout.length, weight=float(vehicles.load.sum()))
     return out
-
-
-def describe_train(case: Case) -> str:
-    """One line naming the train of a one-train case, e.g. ``5 × full vehicle``, ``HSLM-A1 (50 moving axle
-    forces)``, ``consist of 6 vehicles (full, half, moving_force)``."""
-    train, layout = case.single_train, train_layout(case)
-    if train.kind == "library" and train.library in HSLM_A:
-        return f"{train.library} ({layout.force_offsets.size} moving axle forces)"
-    models = sorted({c.model for c in layout.cars})
-    if len(models) == 1 and train.kind != "consist":
-        name = f" {train.library}" if train.kind == "library" else ""
-        return f"{layout.n_vehicles} × {models[0]}{name} vehicle"
-    return f"consist of {layout.n_vehicles} vehicles ({', '.join(models)})"

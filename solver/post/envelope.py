@@ -18,7 +18,6 @@ and name the governing train.  A single-train case's document is unchanged.
 from __future__ import annotations
 
 from solver.case import Case, train_cases
-from solver.model.trains import describe_train
 from solver.post.checks import evaluate_checks
 
 LARGEST = ("max", "max_abs", "filtered_max_abs", "dmf", "dmf_min")
@@ -110,9 +109,3 @@ def _grouped_warnings(documents: list[tuple[str, dict]]) -> list[str]:
         for w in d["warnings"]:
             by_text.setdefault(w, []).append(t)
     return [f"{'all trains' if len(ts) == len(documents) else ', '.join(ts)}: {w}" for w, ts in by_text.items()]
-
-
-def describe_trains(case: Case) -> str:
-    """One line naming the trains of a several-train case."""
-    return f"envelope of {len(case.trains)} trains (" + ", ".join(
-        describe_train(sub) for _, sub in train_cases(case)) + ")"

@@ -16,7 +16,8 @@ from test_paths_agree import assert_paths_agree
 
 from solver import build_model, parse_case, run_sweep, solve_speed
 from solver.case.library import HSLM_A, hslm_a_axles
-from solver.model.trains import describe_train, train_layout
+from solver.case.describe import describe_train
+from solver.model.trains import train_layout
 from solver.model.vehicles import G
 
 HSLM_DATA = json.loads((ROOT / "examples" / "data" / "hslm-a.json").read_text())["trains"]
@@ -48,8 +49,8 @@ def test_hslm_a_matches_the_standard_and_the_axle_list(name):
     N, D, d, P = HSLM_A[name]
     ref = HSLM_DATA[name]
     assert (ref["N"], ref["D"], ref["d"], ref["P"]) == (N, D, d, P)
-    x = hslm_a_axles(N, D, d)
-    assert x.size == 2 * N + 14 == len(ref["axle_positions"])
+    x = np.array(hslm_a_axles(N, D, d))
+    assert len(x) == 2 * N + 14 == len(ref["axle_positions"])
     np.testing.assert_allclose(x, ref["axle_positions"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(x[:4], [0.0, 3.0, 14.0, 17.0])  # power car
     assert x[4] - x[3] == pytest.approx(3.525) and x[5] - x[4] == pytest.approx(d)
@@ -66,7 +67,7 @@ def test_hslm_a_matches_the_standard_and_the_axle_list(name):
 
 def test_hslm_a1_is_50_axles_over_397_525_m():
     x = hslm_a_axles(*HSLM_A["HSLM-A1"][:3])
-    assert x.size == 50 and x[-1] == pytest.approx(397.525, abs=1e-12)
+    assert len(x) == 50 and x[-1] == pytest.approx(397.525, abs=1e-12)
 
 
 def test_hslm_train_runs_as_moving_forces_and_the_paths_agree():
