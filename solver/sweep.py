@@ -5,7 +5,7 @@ The small interface the CLI, the API and the worker use:
 * :func:`build_model` (re-exported) — the speed-independent model of a case;
 * :func:`solve_speed` — peaks at one speed, a JSON-ready dict;
 * :func:`case_summary` — bridge modes, the static reference and case warnings;
-* :func:`run_sweep` — all of it over the speed range, optionally in a process pool;
+* :func:`run_sweep` — all of it over the speed range, optionally on several threads;
 * :func:`solve_history` — the time series at one speed (plots, checks).
 
 :func:`solver.post.results.results_document` puts per-speed results and the summary
@@ -15,9 +15,8 @@ together into the results document.
 from __future__ import annotations
 
 import math
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import ExitStack
 from dataclasses import dataclass
 from typing import Callable, Literal
 
@@ -31,7 +30,7 @@ from solver.model.irregularity import describe as describe_irregularity
 from solver.model.kinematics import Motion, wheel_shapes_over_time
 from solver.model.modes import filter_cutoff_hz
 from solver.model.trains import train_summary
-from solver.post.envelope import envelope_document, speed_index
+from solver.post.envelope import envelope_document
 from solver.post.measure import Measurements, measure
 from solver.post.results import results_document
 from solver.post.signal import lowpass
@@ -213,66 +212,42 @@ def case_summary(model: Model) -> dict:
 
 # --- the sweep ---------------------------------------------------------------
 
-_worker_model: Model | None = None
-
-
-def _init_worker(case_json: str) -> None:
-    global _worker_model
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    _worker_model = build_model(Case.model_validate_json(case_json))
-
-
-def _solve_in_worker(args: tuple[float, str]) -> dict:
-    speed, path = args
-    return solve_speed(_worker_model, speed, path)
-
-
 def run_sweep(case: Case, speeds: list[float] | None = None, workers: int = 1, path: Path = "woodbury",
               on_progress: Callable[[int, int], None] = lambda done, total: None) -> dict:
-    """Run every speed of the case (or ``speeds``) and return the results document.
+    """Run every speed of the case (or ``speeds``) and return the results document; for several trains each
+    train's sweep and their envelope (:mod:`solver.post.envelope`).
 
-    ``workers`` > 1 spreads the speeds over a process pool; ``on_progress(done, total)`` is called
-    after each speed.
+    ``workers`` > 1 runs that many speeds at a time on threads (the compiled kernels release the GIL, so the
+    threads share one process, its imports and its models); ``on_progress(done, total)`` is called after
+    each speed, counting the speeds of all trains (``total`` = trains × speeds).
     """
-    if case.several_trains:  # each train's sweep and the envelope (solver.post.envelope)
-        return _run_envelope(case, speeds, workers, path, on_progress)
+    subs = train_cases(case)
     speeds = list(speeds if speeds is not None else case.analysis.speeds.values())
-    model = build_model(case)
-    summary = case_summary(model)
+    models = [build_model(sub) for _, sub in subs]
+    summaries = [case_summary(model) for model in models]
+    results = _solve_speeds([(model, speed) for model in models for speed in speeds], workers, path, on_progress)
+    n = len(speeds)
+    documents = [(name, results_document(sub, summary, results[t * n:(t + 1) * n]))
+                 for t, ((name, sub), summary) in enumerate(zip(subs, summaries))]
+    return envelope_document(case, documents) if case.several_trains else documents[0][1]
+
+
+def _solve_speeds(tasks: list[tuple[Model, float]], workers: int, path: Path,
+                  on_progress: Callable[[int, int], None]) -> list[dict]:
+    """:func:`solve_speed` of every (model, speed), in order: here, or on ``workers`` threads."""
+    total = len(tasks)
     results: list[dict] = []
 
-    def done(result: dict) -> None:
-        results.append(result)
-        on_progress(len(results), len(speeds))
+    def solve(task: tuple[Model, float]) -> dict:
+        return solve_speed(task[0], task[1], path)
 
-    on_progress(0, len(speeds))
-    # The first speed runs here, which also loads the compiled kernels before the pool forks.
-    done(solve_speed(model, speeds[0], path))
-    if workers <= 1 or len(speeds) < 3:
-        for speed in speeds[1:]:
-            done(solve_speed(model, speed, path))
-    else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(), initializer=_init_worker,
-                                 initargs=(case.model_dump_json(),)) as pool:
-            for result in pool.map(_solve_in_worker, [(s, path) for s in speeds[1:]]):
-                done(result)
-    return results_document(case, summary, results)
-
-
-def _run_envelope(case: Case, speeds: list[float] | None, workers: int, path: Path,
-                  on_progress: Callable[[int, int], None]) -> dict:
-    """Every train's sweep and the envelope document; progress counts speed indices over all trains."""
-    subs = train_cases(case)
-    n = len(speeds) if speeds is not None else case.analysis.speeds.count
-    documents = []
-    for t, (name, sub) in enumerate(subs):
-        doc = run_sweep(sub, speeds, workers, path,
-                        lambda done, total, t=t: on_progress(speed_index(t, done, n), len(subs) * n))
-        documents.append((name, doc))
-    return envelope_document(case, documents)
-
-
-def _pool_context():
-    """fork where there is one (children inherit the loaded kernels), else the platform default."""
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else None)
+    on_progress(0, total)
+    with ExitStack() as stack:
+        if workers > 1 and total > 1:
+            solved = stack.enter_context(ThreadPoolExecutor(max_workers=min(workers, total))).map(solve, tasks)
+        else:
+            solved = map(solve, tasks)
+        for result in solved:
+            results.append(result)
+            on_progress(len(results), total)
+    return results

@@ -51,8 +51,6 @@ import math
 from typing import Callable
 
 import numpy as np
-import scipy.fft
-from scipy.interpolate import CubicSpline
 
 
 #: r(x) → (r, r′, r″) at the given positions [m, -, 1/m]; downward positive (paper Sect. 2).
@@ -123,6 +121,8 @@ def period_grid(spec) -> tuple[float, np.ndarray]:
     Δx = 2π/(MΔΩ), r_j = Re[e^{iω0 x_j} Σ_k a_k e^{iφ_k} e^{2πi jk/M}] — an inverse DFT of length
     M ≥ 32·period/λ_min (spacing ≤ λ_min/32), equal to :func:`synthesise` to round-off.
     """
+    import scipy.fft  # here, not at import: only cases with a random irregularity need it
+
     omega, amplitude, phase = waves(spec)
     dw = omega[1] - omega[0] if omega.size > 1 else 2 * np.pi / spec.period
     M = scipy.fft.next_fast_len(max(2 * omega.size, math.ceil(GRID_PER_WAVELENGTH * spec.period / spec.wavelength_min)))
@@ -158,6 +158,8 @@ def _on_surface(profile: Irregularity, length: float, ramp: float) -> Irregulari
 
 
 def _spline(x: np.ndarray, r: np.ndarray) -> Irregularity:
+    from scipy.interpolate import CubicSpline  # here, not at import: it costs ≈ 0.3 s of a process start
+
     spline = CubicSpline(x, r)
     d1, d2 = spline.derivative(1), spline.derivative(2)
     return lambda q: (spline(q), d1(q), d2(q))

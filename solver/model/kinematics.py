@@ -50,7 +50,7 @@ def wheel_shapes(x_lead: float, offset: np.ndarray, l: float, n_elements: int,
         hermite(min(max(x - e * l, 0.0), l), l, shapes[h])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def wheel_shapes_over_time(x_lead: np.ndarray, offset: np.ndarray, l: float, n_elements: int):
     """:func:`wheel_shapes` at every instant of ``x_lead``: arrays (T, W, 3, 4) and (T, W)."""
     T, W = x_lead.size, offset.size

@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
-import scipy.sparse.linalg
 
 #: Up to this many DOFs the dense eigen-solver is used (a few tens of ms).
 DENSE_EIGEN_LIMIT = 800
@@ -26,10 +25,12 @@ def natural_frequencies(K: sp.spmatrix, M: sp.spmatrix, count: int) -> np.ndarra
     count = min(count, n)
     w2 = None
     if n > DENSE_EIGEN_LIMIT and count < n - 1:
+        from scipy.sparse.linalg import ArpackNoConvergence, eigsh  # here, not at import: only long bridges
+
         try:
-            w2 = scipy.sparse.linalg.eigsh(K.tocsc(), k=count, M=M.tocsc(), sigma=-1.0, which="LM",
-                                           v0=np.ones(n), return_eigenvectors=False)  # fixed start: repeatable
-        except scipy.sparse.linalg.ArpackNoConvergence:  # tightly clustered spectrum (a long rail on its bed)
+            w2 = eigsh(K.tocsc(), k=count, M=M.tocsc(), sigma=-1.0, which="LM", v0=np.ones(n),
+                       return_eigenvectors=False)  # fixed start: repeatable
+        except ArpackNoConvergence:  # tightly clustered spectrum (a long rail on its bed)
             w2 = None
     if w2 is None:
         w2 = scipy.linalg.eigh(K.toarray(), M.toarray(), eigvals_only=True, subset_by_index=[0, count - 1])

@@ -90,7 +90,7 @@ def _contact(model, U, V, A, shapes, element, speed, accel, x_lead, irregularity
                            r, r1, r2, veh.load, veh.m_w, veh.k_p, veh.c_p, veh.bogie_y, veh.bogie_theta, veh.arm)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _contact_forces(U, V, A, shapes, element, running_dofs, n_s, speed, accel, r, r1, r2,
                     load, m_w, k_p, c_p, bogie_y, bogie_theta, arm):
     """R[t, h] of the module docstring; NaN where the wheel is off the running surface."""

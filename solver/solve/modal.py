@@ -40,7 +40,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 from numba import njit
 
 from solver.model import Model
@@ -51,15 +50,69 @@ MODE_BAND_FACTOR = 4.0
 MIN_MODES = 3
 
 
-def _step_coefficients(omega: float, zeta: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Φ, c_a, c_b) with z_{k+1} = Φ z_k + c_a u_k + c_b u_{k+1}, z = [q, q̇], exact for u linear over Δt."""
-    A = np.zeros((4, 4))
-    A[0, 1] = 1.0
-    A[1, 0], A[1, 1], A[1, 2] = -omega * omega, -2 * zeta * omega, 1.0
-    A[2, 3] = 1.0
-    E = scipy.linalg.expm(A * dt)
-    g0, g1 = E[:2, 2], E[:2, 3] / dt  # response to u = 1 and to u = τ/Δt over the step
-    return E[:2, :2], g0 - g1, g1
+#: Up to this ω Δt max(1, 2ζ) the step coefficients sum :data:`SERIES_TERMS` terms of the Taylor series of the
+#: impulse response (the terms fall as rᵏ/k!, the sum loses at most a factor eʳ to cancellation); above it they
+#: come from the closed form, which would cancel digits at small ω Δt.  Either agrees with the matrix
+#: exponential to 1e-13 (ζ ≤ 7; tests/solver/test_modal_fast.py).
+SERIES_LIMIT = 4.0
+SERIES_TERMS = 40
+
+
+@njit(cache=True, nogil=True)
+def _impulse_integrals(omega: float, zeta: float, dt: float) -> tuple[float, float, float, float, float]:
+    """(Φ_qq, H, H′, I1, I2) at t = Δt for q̈ + 2ζω q̇ + ω² q = u: Φ_qq the free response to q(0) = 1, H the
+    impulse response (H(0) = 0, H′(0) = 1), I1 = ∫₀^Δt H dτ and I2 = ∫₀^Δt (Δt − τ) H dτ (so ω² I1 = 1 − Φ_qq,
+    ω² I2 = Δt − H − 2ζω I1)."""
+    p, q = 2.0 * zeta * omega * dt, (omega * dt) ** 2
+    w2 = omega * omega
+    if omega * dt * max(1.0, 2.0 * zeta) <= SERIES_LIMIT:
+        # H = Δt Σ c_k/k!, H′ = Σ c_(k+1)/k!, I1 = Δt² Σ c_k/(k+1)!, I2 = Δt³ Σ c_k/(k+2)!, c_k = h_k Δtᵏ⁻¹
+        # with h_k the k-th derivative of H at 0: c_0 = 0, c_1 = 1, c_(k+2) = −p c_(k+1) − q c_k
+        H = H1 = I1 = I2 = 0.0
+        c0, c1 = 0.0, 1.0
+        f = 1.0  # 1/k!
+        for k in range(SERIES_TERMS):
+            H += c0 * f
+            H1 += c1 * f
+            I1 += c0 * f / (k + 1)
+            I2 += c0 * f / ((k + 1) * (k + 2))
+            c0, c1 = c1, -p * c1 - q * c0
+            f /= k + 1
+        I1 *= dt * dt
+        return 1.0 - w2 * I1, dt * H, H1, I1, dt ** 3 * I2
+    a = 0.5 * p  # ζωΔt; the damped phase ω_d Δt = √x
+    x = (1.0 - zeta * zeta) * q
+    if abs(x) < 1e-2:  # near critical damping: cos √x and sin √x/√x by their series
+        C = 1.0 - x / 2.0 * (1.0 - x / 12.0 * (1.0 - x / 30.0 * (1.0 - x / 56.0 * (1.0 - x / 90.0))))
+        S = 1.0 - x / 6.0 * (1.0 - x / 20.0 * (1.0 - x / 42.0 * (1.0 - x / 72.0 * (1.0 - x / 110.0))))
+        EC, ES = math.exp(-a) * C, math.exp(-a) * S
+    elif x > 0.0:  # underdamped
+        s = math.sqrt(x)
+        EC, ES = math.exp(-a) * math.cos(s), math.exp(-a) * math.sin(s) / s
+    else:  # overdamped: e^(−a) cosh s, e^(−a) sinh s / s without overflow (s < a)
+        s = math.sqrt(-x)
+        EC = 0.5 * (math.exp(s - a) + math.exp(-s - a))
+        ES = 0.5 * (math.exp(s - a) - math.exp(-s - a)) / s
+    H = dt * ES
+    Pqq = EC + a * ES
+    I1 = (1.0 - Pqq) / w2
+    return Pqq, H, EC - a * ES, I1, (dt - H - 2.0 * zeta * omega * I1) / w2
+
+
+@njit(cache=True, nogil=True)
+def step_coefficients(omega: np.ndarray, zeta: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Φ, c_a, c_b) per mode with z_(k+1) = Φ z_k + c_a u_k + c_b u_(k+1), z = [q, q̇]: the exact response over
+    a step Δt [s] of q̈ + 2ζω q̇ + ω² q = u to u linear over the step (the matrix exponential of the augmented
+    system [q, q̇, u, u̇], in closed form): with :func:`_impulse_integrals`,
+    Φ = [[Φ_qq, H], [−ω² H, H′]], c_b = [I2, I1]/Δt, c_a = [I1, H] − c_b."""
+    N = omega.size
+    Phi, ca, cb = np.empty((N, 2, 2)), np.empty((N, 2)), np.empty((N, 2))
+    for n in range(N):
+        Pqq, H, H1, I1, I2 = _impulse_integrals(omega[n], zeta[n], dt)
+        Phi[n, 0, 0], Phi[n, 0, 1], Phi[n, 1, 0], Phi[n, 1, 1] = Pqq, H, -omega[n] * omega[n] * H, H1
+        cb[n, 0], cb[n, 1] = I2 / dt, I1 / dt
+        ca[n, 0], ca[n, 1] = I1 - cb[n, 0], H - cb[n, 1]
+    return Phi, ca, cb
 
 
 class SpanModes:
@@ -81,71 +134,81 @@ class SpanModes:
         self.modal_mass = self.m * self.L / 2
 
     def coefficients(self, dt: float):
-        steps = [_step_coefficients(w, z, dt) for w, z in zip(self.omega, self.zeta)]
-        return (np.array([s[0] for s in steps]), np.array([s[1] for s in steps]), np.array([s[2] for s in steps]))
+        return step_coefficients(self.omega, self.zeta, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _march_span(n_samples, dt, v, offset, load, start, L, EI, inv_mass, omega, zeta, Phi, ca, cb, a_mon,
                 disp, moment, accel):
-    """Fill disp, moment, accel (n_samples, n_monitors) at t_k = kΔt; ``offset`` sorted, leading axle first."""
+    """Fill disp, moment, accel (n_monitors, n_samples) at t_k = kΔt; ``offset`` sorted, leading axle first.
+
+    Axle by axle over the steps it is on the span: the quasi-static influence lines into disp and moment and
+    the modal forces Σ_h P_h φ_n(x_h) (sin nθ by the Chebyshev recurrence from sin θ and cos θ, θ = πx/L
+    advancing by δ = πvΔt/L a step: sin(θ₀ + mδ) = sin θ₀ cos mδ + cos θ₀ sin mδ from a table of mδ); then
+    mode by mode the exact stepping; then the modes' dynamic parts into the monitors."""
     N = omega.size
     J = a_mon.size
-    phi_a = np.empty((J, N))
-    for j in range(J):
-        for n in range(N):
-            phi_a[j, n] = math.sin((n + 1) * math.pi * a_mon[j] / L)
-    u = np.zeros(N)
-    u_prev = np.zeros(N)
-    q = np.zeros(N)
-    qd = np.zeros(N)
-    W = offset.size
-    lo = 0  # first axle not yet off the span's end
-    hi = 0  # first axle not yet on the span
-    for k in range(n_samples):
-        t = k * dt
-        while hi < W and v * t + offset[hi] - start >= 0.0:
-            hi += 1
-        while lo < hi and v * t + offset[lo] - start > L:
-            lo += 1
-        u[:] = 0.0
-        for j in range(J):
-            disp[k, j] = 0.0
-            moment[k, j] = 0.0
-        for h in range(lo, hi):
-            x = v * t + offset[h] - start
-            P = load[h]
-            theta = math.pi * x / L
-            s1, c1 = math.sin(theta), math.cos(theta)
+    delta = math.pi * v * dt / L
+    m_max = int(L / (v * dt)) + 2  # steps an axle spends on the span, at most
+    cos_m, sin_m = np.empty(m_max), np.empty(m_max)
+    for m in range(m_max):
+        cos_m[m], sin_m[m] = math.cos(m * delta), math.sin(m * delta)
+    force = np.zeros((N, n_samples))
+    for h in range(offset.size):
+        P = load[h]
+        k = max(0, int(math.floor((start - offset[h]) / (v * dt))) - 1)  # just before the axle reaches x = 0
+        while k > 0 and v * ((k - 1) * dt) + offset[h] - start >= 0.0:
+            k -= 1
+        while k < n_samples and v * (k * dt) + offset[h] - start < 0.0:
+            k += 1
+        theta0 = math.pi * (v * (k * dt) + offset[h] - start) / L
+        s0, c0 = math.sin(theta0), math.cos(theta0)
+        for m in range(m_max):
+            if k + m >= n_samples:
+                break
+            x = v * ((k + m) * dt) + offset[h] - start
+            if x > L:
+                break
+            s1 = s0 * cos_m[m] + c0 * sin_m[m]
+            c1 = c0 * cos_m[m] - s0 * sin_m[m]
             s_prev, s_cur = 0.0, s1
             for n in range(N):
-                u[n] += P * s_cur
+                force[n, k + m] += P * s_cur
                 s_prev, s_cur = s_cur, 2.0 * c1 * s_cur - s_prev
             for j in range(J):  # quasi-static influence lines of the simply supported span
                 a = a_mon[j]
                 if x <= a:
                     b = L - a
-                    disp[k, j] += P * b * x * (L * L - b * b - x * x) / (6.0 * L * EI)
-                    moment[k, j] += P * x * b / L
+                    disp[j, k + m] += P * b * x * (L * L - b * b - x * x) / (6.0 * L * EI)
+                    moment[j, k + m] += P * x * b / L
                 else:
                     b = L - x
-                    disp[k, j] += P * b * a * (L * L - b * b - a * a) / (6.0 * L * EI)
-                    moment[k, j] += P * a * b / L
-        for n in range(N):
-            u[n] *= inv_mass
+                    disp[j, k + m] += P * b * a * (L * L - b * b - a * a) / (6.0 * L * EI)
+                    moment[j, k + m] += P * a * b / L
+    dyn = np.empty((N, n_samples))  # q_n − u_n/ω_n²: the mode's part beyond its quasi-static one
+    qdd = np.empty((N, n_samples))
+    for n in range(N):
+        w2 = omega[n] * omega[n]
+        damping = 2.0 * zeta[n] * omega[n]
+        P00, P01, P10, P11 = Phi[n, 0, 0], Phi[n, 0, 1], Phi[n, 1, 0], Phi[n, 1, 1]
+        a0, a1, b0, b1 = ca[n, 0], ca[n, 1], cb[n, 0], cb[n, 1]
+        q = qd = u_prev = 0.0
+        for k in range(n_samples):
+            u = force[n, k] * inv_mass
             if k > 0:
-                q_new = Phi[n, 0, 0] * q[n] + Phi[n, 0, 1] * qd[n] + ca[n, 0] * u_prev[n] + cb[n, 0] * u[n]
-                qd[n] = Phi[n, 1, 0] * q[n] + Phi[n, 1, 1] * qd[n] + ca[n, 1] * u_prev[n] + cb[n, 1] * u[n]
-                q[n] = q_new
-            w2 = omega[n] * omega[n]
-            dyn = q[n] - u[n] / w2
-            qdd = u[n] - 2.0 * zeta[n] * omega[n] * qd[n] - w2 * q[n]
+                q, qd = P00 * q + P01 * qd + a0 * u_prev + b0 * u, P10 * q + P11 * qd + a1 * u_prev + b1 * u
+            dyn[n, k] = q - u / w2
+            qdd[n, k] = u - damping * qd - w2 * q
+            u_prev = u
+    for j in range(J):
+        for n in range(N):
             kn = (n + 1) * math.pi / L
-            for j in range(J):
-                disp[k, j] += phi_a[j, n] * dyn
-                moment[k, j] += EI * kn * kn * phi_a[j, n] * dyn
-                accel[k, j] += phi_a[j, n] * qdd
-            u_prev[n] = u[n]
+            phi = math.sin((n + 1) * math.pi * a_mon[j] / L)
+            bending = EI * kn * kn * phi
+            for k in range(n_samples):
+                disp[j, k] += phi * dyn[n, k]
+                moment[j, k] += bending * dyn[n, k]
+                accel[j, k] += phi * qdd[n, k]
 
 
 def modal_series(model: Model, speed: float, dt: float, n_samples: int) -> dict[str, dict[str, np.ndarray]]:
@@ -161,11 +224,11 @@ def modal_series(model: Model, speed: float, dt: float, n_samples: int) -> dict[
         span = model.cached(f"modal_span_{bridge}", lambda: SpanModes(model, bridge))
         Phi, ca, cb = span.coefficients(dt)
         a_mon = np.array([p.x - span.start for p in points])
-        disp, moment, accel = (np.zeros((n_samples, len(points))) for _ in range(3))
+        disp, moment, accel = (np.zeros((len(points), n_samples)) for _ in range(3))
         _march_span(n_samples, dt, speed, offset, load, span.start, span.L, span.EI, 1.0 / span.modal_mass,
                     span.omega, span.zeta, Phi, ca, cb, a_mon, disp, moment, accel)
         for j, p in enumerate(points):
-            out[p.name] = {"displacement": disp[:, j], "acceleration": accel[:, j], "moment": moment[:, j]}
+            out[p.name] = {"displacement": disp[j], "acceleration": accel[j], "moment": moment[j]}
     return out
 
 

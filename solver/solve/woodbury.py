@@ -168,7 +168,7 @@ def _influence_rows(Zfull, run_index, dofs, N, out):
                 out[i] += w * row[i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _march(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
            Mv, Cv, Av_inv, wheel_block, load, m_w, k_p, c_p, bogie_y, bogie_th, arm,
            Binv, D, irr, has_irr, a0, U, V, A):

@@ -7,12 +7,13 @@ from pathlib import Path
 import jsonschema
 import numpy as np
 import pytest
+import scipy.signal
 from conftest import case_dict
 
 from solver import CaseError, parse_case, run_sweep
 from solver.model.modes import filter_cutoff_hz
 from solver.post.checks import COMFORT_LIMIT, DECK_ACCELERATION_LIMIT, evaluate_checks, summary_lines
-from solver.post.signal import lowpass
+from solver.post.signal import butterworth_sos, lowpass, sosfiltfilt
 
 SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
 
@@ -36,6 +37,21 @@ def test_lowpass_at_the_cutoff_is_minus_6_db_and_leaves_a_coarse_record_alone():
     assert np.abs(y[1000:-1000]).max() == pytest.approx(0.5, rel=0.01)  # forward and backward: |H|² = 1/2
     x = np.sin(2 * np.pi * 20 * t[::20])  # Δt = 20 ms: Nyquist 25 Hz below the cut-off
     assert np.array_equal(lowpass(x, 20e-3, fc), x)
+
+
+@pytest.mark.parametrize("order", [2, 4, 6])
+@pytest.mark.parametrize("wn", [0.02, 0.09, 0.3, 0.8])
+def test_filter_is_scipys_butterworth_and_sosfiltfilt(order, wn):
+    """The project's own design and zero-phase filtering (no scipy.signal import) equal scipy's: the same poles
+    and gain, and the same filtered series to rounding."""
+    sos = butterworth_sos(order, wn)
+    b, a = scipy.signal.sos2tf(sos)  # the cascade's transfer function: poles, zeros and gain at once
+    b_ref, a_ref = scipy.signal.butter(order, wn)
+    assert np.abs(b - b_ref).max() <= 1e-12 * np.abs(b_ref).max() and np.abs(a - a_ref).max() <= 1e-12 * np.abs(a_ref).max()
+    x = np.random.default_rng(7).standard_normal(3000).cumsum()
+    padlen = 3 * (2 * len(sos) + 1)
+    want = scipy.signal.sosfiltfilt(sos, x, padlen=padlen)
+    assert np.abs(sosfiltfilt(sos, x, padlen) - want).max() <= 1e-12 * np.abs(want).max()
 
 
 def test_cutoff_rule():

@@ -4,10 +4,11 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from solver import CaseError, build_model, case_summary, parse_case, run_sweep, solve_speed
 from solver.case import modal_path_problem, uses_modal
-from solver.solve.modal import static_reference_modal
+from solver.solve.modal import static_reference_modal, step_coefficients
 from solver.sweep import static_reference
 
 L, MASS, F1 = 20.0, 15_000.0, 5.0
@@ -129,3 +130,27 @@ def test_two_simple_spans_in_series_agree_with_finite_elements():
         for key in ("w_max", "M_max", "a_filtered"):
             assert m[key] == pytest.approx(f[key], rel=0.01), (name, key)
     assert modal["monitors"]["joint1"]["displacement"]["max"] == 0.0  # the support of the second deck
+
+
+def _expm_coefficients(omega, zeta, dt):
+    """(Φ, c_a, c_b) from the matrix exponential of the augmented system [q, q̇, u, u̇] (the definition)."""
+    A = np.zeros((4, 4))
+    A[0, 1], A[1, 0], A[1, 1], A[1, 2], A[2, 3] = 1.0, -omega * omega, -2 * zeta * omega, 1.0, 1.0
+    E = scipy.linalg.expm(A * dt)
+    g0, g1 = E[:2, 2], E[:2, 3] / dt  # responses to u = 1 and to u = τ/Δt over the step
+    return E[:2, :2], g0 - g1, g1
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.001, 0.02, 0.3, 0.99, 1.0, 1.01, 3.0, 7.0])
+def test_step_coefficients_equal_the_matrix_exponential(zeta):
+    """Closed form and series (solver.solve.modal.step_coefficients) against scipy's expm over ω Δt from 1e-4
+    to 30, in the scaled state [ω q, q̇] where every coefficient is dimensionless: within 2e-12 of the largest."""
+    dt = 1e-3
+    omega = np.logspace(-4, 1.5, 45) / dt
+    Phi, ca, cb = step_coefficients(omega, np.full(omega.size, zeta), dt)
+    for n, w in enumerate(omega):
+        D = np.array([w, 1.0])
+        for got, want, scale in zip((Phi[n], ca[n], cb[n]), _expm_coefficients(w, zeta, dt),
+                                    (D[:, None] / D[None, :], D * w, D * w)):
+            got, want = got * scale, want * scale
+            assert np.abs(got - want).max() <= 2e-12 * np.abs(want).max(), (w * dt, zeta)
