@@ -2,9 +2,7 @@
 
 from fastapi import APIRouter
 
-from app.api.routes import cases, jobs, results, utils
-from app.api.routes import compare, examples, history
-from app.api.routes import studies
+from app.api.routes import cases, compare, examples, history, jobs, results, schemas, studies, utils
 from app.dashboard import routes as dashboard
 
 api_router = APIRouter()
@@ -16,4 +14,5 @@ api_router.include_router(history.router)
 api_router.include_router(examples.router)
 api_router.include_router(compare.router)
 api_router.include_router(studies.router)
+api_router.include_router(schemas.router)
 api_router.include_router(dashboard.router)

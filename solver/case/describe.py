@@ -16,6 +16,8 @@ def describe_train(case: Case) -> str:
     train, consist = case.single_train, case.consist()
     if train.kind == "library" and train.library in HSLM_A:
         return f"{train.library} ({len(consist.axle_positions)} moving axle forces)"
+    if train.kind == "axles":
+        return f"{train.name or 'axle train'} ({len(consist.axle_positions)} moving axle forces)"
     models = sorted(set(consist.models))
     if len(models) == 1 and train.kind != "consist":
         name = f" {train.library}" if train.kind == "library" else ""

@@ -1,8 +1,5 @@
 """Code checks (solver.post.checks): the deck-acceleration filter, limits, governing speed, pass/fail."""
 
-import copy
-import json
-from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -13,9 +10,10 @@ from conftest import case_dict
 from solver import CaseError, parse_case, run_sweep
 from solver.model.modes import filter_cutoff_hz
 from solver.post.checks import COMFORT_LIMIT, DECK_ACCELERATION_LIMIT, evaluate_checks, summary_lines
+from solver.post.results import results_schema
 from solver.post.signal import butterworth_sos, lowpass, sosfiltfilt
 
-SCHEMA = json.loads((Path(__file__).resolve().parents[1] / "results.schema.json").read_text())
+SCHEMA = results_schema()
 
 
 def test_lowpass_removes_a_sine_above_the_cutoff_and_keeps_one_below():
@@ -107,10 +105,12 @@ def test_checks_govern_at_the_arg_max_within_1_2_design_speed(checked):
     assert phi["value"] == pytest.approx(dmf[inside].max() - 1) and phi["speed"] == speeds[inside][dmf[inside].argmax()]
     assert phi["status"] == "reported" and phi["passed"] is None
     defl = items["deck_deflection"]
-    assert defl["limit"] == pytest.approx(32.0 / 600) and defl["value"] == max(np.array(e["displacement"]["max"])[inside])
+    assert defl["limit"] == pytest.approx(32.0 / 600)
+    assert defl["value"] == max(np.array(e["displacement"]["max"])[inside])
     assert items["car_body_acceleration"]["status"] == "not_applicable"  # no vehicle monitor in this case
     assert "vehicle monitor" in items["car_body_acceleration"]["reason"]
-    assert checks["passed"] is True and all(it["status"] in ("pass", "reported", "not_applicable") for it in items.values())
+    assert checks["passed"] is True
+    assert all(it["status"] in ("pass", "reported", "not_applicable") for it in items.values())
 
 
 def test_a_check_fails_when_its_limit_is_below_the_value(checked):
@@ -130,7 +130,8 @@ def test_a_check_fails_when_its_limit_is_below_the_value(checked):
     direct = parse_case(_verification({"design_speed": 70.0, "track": "direct_fastening"}))
     assert evaluate_checks(direct, doc)["items"][0]["limit"] == 5.0
     lines = summary_lines(evaluate_checks(tight, doc))
-    assert len(lines) == 5 and lines[0].startswith("deck_acceleration:") and lines[0].endswith("fail [EN 1990 A2.4.4.2.1(4)P]")
+    assert len(lines) == 5 and lines[0].startswith("deck_acceleration:")
+    assert lines[0].endswith("fail [EN 1990 A2.4.4.2.1(4)P]")
 
 
 def test_a_sweep_short_of_1_2_design_speed_is_noted(checked):
@@ -175,5 +176,7 @@ def test_old_cases_give_identical_numbers_with_the_filter_added():
     plain = run_sweep(parse_case(_verification(speeds=(40.0, 60.0, 20.0))))
     with_checks = run_sweep(parse_case(_verification({"design_speed": 50.0}, speeds=(40.0, 60.0, 20.0))))
     assert "checks" not in plain and "checks" in with_checks
-    del with_checks["checks"]
+    for document in (plain, with_checks):  # the case differs by its checks block
+        for key in ("checks", "case", "case_sha256"):
+            document.pop(key, None)
     assert plain == with_checks

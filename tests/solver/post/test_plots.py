@@ -1,6 +1,5 @@
 """solver.post.plots on a small hand-made results document: labels with units, line data, files, no pyplot."""
 
-import json
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -15,8 +14,8 @@ import pytest
 from matplotlib.figure import Figure
 
 from solver.post import plots
+from solver.post.results import results_schema
 
-SCHEMA_FILE = Path(__file__).with_name("results.schema.json")
 NAME = "Test <case> & 'quotes' -- costs $5"
 
 
@@ -46,12 +45,13 @@ def document(name: str = NAME, scale: float = 1.0) -> dict:
         },
         "contact": {"unit": "N", "min_force": [131e3, 130e3, 129e3], "max_force": [139e3, 141e3, 141e3]},
         "warnings": [],
+        "solver": {"version": "0+test", "n_dof": 302},
     }
 
 
 def test_the_test_document_is_a_results_document():
     jsonschema = pytest.importorskip("jsonschema")
-    jsonschema.validate(document(), json.loads(SCHEMA_FILE.read_text()))
+    jsonschema.validate(document(), results_schema())
 
 
 def test_dmf_lines_are_the_documents_values():
@@ -155,12 +155,13 @@ def test_figure_names_and_written_files(tmp_path):
             assert path.read_bytes()[:4] == b"\x89PNG"
         else:
             ET.parse(path)
-    assert "contact force [N]" in "".join(ET.fromstring(plots.render_figure(doc, "contact-force-peak", "svg")).itertext())
+    svg = plots.render_figure(doc, "contact-force-peak", "svg")
+    assert "contact force [N]" in "".join(ET.fromstring(svg).itertext())
 
 
 def test_no_pyplot_is_imported():
-    code = ("import sys, solver.post.plots as p; from tests.test_plots import document; "
+    code = ("import sys, solver.post.plots as p; from tests.solver.post.test_plots import document; "
             "p.render_figure(document(), 'bridge_mid-displacement-dmf', 'png'); "
             "sys.exit('matplotlib.pyplot' in sys.modules)")
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[3]
     subprocess.run([sys.executable, "-c", code], cwd=root, check=True, timeout=120)
