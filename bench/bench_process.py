@@ -6,8 +6,8 @@ Each command runs as a fresh process (``python -m ttbi.cli ...``) from a source 
 with ``--baseline DIR``, another checkout of the project (e.g. ``git archive main | tar -x -C DIR``),
 the two interleaved run by run so that both see the same load of a shared machine.  Every command
 runs once untimed first in each tree (numba compiles into that tree's ``__pycache__`` once), then
-``--repeat`` times; the figure is the median wall time, with the peak resident memory of the process
-(and of its pool children) from ``wait4``.
+``--repeat`` times; the figures are the median wall time and the median CPU time (user + system, all
+threads), with the peak resident memory of the process, from ``wait4``.
 
 Commands (:data:`COMMANDS`):
 * ``validate`` — ``ttbi validate`` of Example 1 (examples/cases/lou2007-ex1-full.json);
@@ -64,7 +64,7 @@ def run_once(tree: Path, args: list[str]) -> dict:
         proc.stderr.close()
         if proc.returncode:
             raise RuntimeError(f"{' '.join(argv)} failed in {tree}:\n{stderr}")
-    return {"wall_s": wall, "max_rss_mb": usage.ru_maxrss / 1024}
+    return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime, "max_rss_mb": usage.ru_maxrss / 1024}
 
 
 def measure(trees: dict[str, Path], argv: list[str], repeat: int) -> dict:
@@ -76,6 +76,7 @@ def measure(trees: dict[str, Path], argv: list[str], repeat: int) -> dict:
         for name, tree in trees.items():
             samples[name].append(run_once(tree, argv))
     return {name: {"median_s": statistics.median(s["wall_s"] for s in runs),
+                   "median_cpu_s": statistics.median(s["cpu_s"] for s in runs),
                    "max_rss_mb": max(s["max_rss_mb"] for s in runs),
                    "samples_s": [round(s["wall_s"], 4) for s in runs]} for name, runs in samples.items()}
 
@@ -99,7 +100,8 @@ def main() -> None:
         report["commands"][name] = {"argv": COMMANDS[name], "load_average_before": load, **figures,
                                     "ratio_to_baseline": ratio,
                                     "when": datetime.now(timezone.utc).isoformat(timespec="seconds")}
-        line = "  ".join(f"{tree} {f['median_s']:.3f} s ({f['max_rss_mb']:.0f} MB)" for tree, f in figures.items())
+        line = "  ".join(f"{tree} {f['median_s']:.3f} s (CPU {f['median_cpu_s']:.2f} s, {f['max_rss_mb']:.0f} MB)"
+                         for tree, f in figures.items())
         print(f"{name:9s} {line}" + (f"  ratio {ratio:.2f}" if ratio else "") + f"  [load {load:.1f}]")
     report["cores"] = os.cpu_count()
     report["baseline"] = str(args.baseline) if args.baseline else None

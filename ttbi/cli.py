@@ -139,7 +139,7 @@ def configure_sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speeds", metavar="START:STOP:STEP",
                         help="speed range in m/s, STOP inclusive (default: the case's analysis.speeds)")
     parser.add_argument("--workers", type=_positive_int, default=1, metavar="N",
-                        help="processes over the speeds (default 1)")
+                        help="threads over the speeds (default 1)")
     parser.add_argument("--plot", action="store_true", help="also write DMF and peak figures (PNG, SVG) to DIR")
     parser.add_argument("--xlsx", action="store_true", help="also write results.xlsx (a sheet per train, units in "
                         "the headers)")
@@ -347,7 +347,7 @@ def configure_study(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="directory for each variant's results, "
                         "comparison.json and the overlay figures")
     parser.add_argument("--workers", type=_positive_int, default=1, metavar="N",
-                        help="processes over the speeds of each variant (default 1)")
+                        help="threads over the speeds of each variant (default 1)")
 
 
 def run_study(args: argparse.Namespace) -> int:

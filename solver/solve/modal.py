@@ -53,7 +53,7 @@ MIN_MODES = 3
 #: Up to this ω Δt max(1, 2ζ) the step coefficients sum :data:`SERIES_TERMS` terms of the Taylor series of the
 #: impulse response (the terms fall as rᵏ/k!, the sum loses at most a factor eʳ to cancellation); above it they
 #: come from the closed form, which would cancel digits at small ω Δt.  Either agrees with the matrix
-#: exponential to 1e-13 (ζ ≤ 7; tests/solver/test_modal_fast.py).
+#: exponential to 1e-13 (ζ ≤ 7; tests/solver/solve/test_modal_path.py).
 SERIES_LIMIT = 4.0
 SERIES_TERMS = 40
 
