@@ -30,7 +30,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -99,7 +99,7 @@ def main() -> None:
         ratio = (figures["this"]["median_s"] / figures["baseline"]["median_s"]) if args.baseline else None
         report["commands"][name] = {"argv": COMMANDS[name], "load_average_before": load, **figures,
                                     "ratio_to_baseline": ratio,
-                                    "when": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+                                    "when": datetime.now(UTC).isoformat(timespec="seconds")}
         line = "  ".join(f"{tree} {f['median_s']:.3f} s (CPU {f['median_cpu_s']:.2f} s, {f['max_rss_mb']:.0f} MB)"
                          for tree, f in figures.items())
         print(f"{name:9s} {line}" + (f"  ratio {ratio:.2f}" if ratio else "") + f"  [load {load:.1f}]")

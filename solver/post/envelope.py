@@ -18,7 +18,7 @@ and name the governing train.  A single-train case's document is unchanged.
 
 from __future__ import annotations
 
-from solver.case import Case, train_cases
+from solver.case import Case
 from solver.post.checks import evaluate_checks
 from solver.post.results import with_case
 

@@ -10,9 +10,9 @@ import pytest
 from conftest import ROOT, case_dict
 
 from solver import build_model, case_summary, parse_case, run_sweep
+from solver.case.describe import describe_train
 from solver.case.library import HSLM_A, hslm_a_axles
 from solver.case.schema import MAX_AXLES
-from solver.case.describe import describe_train
 from tests.solver.case.test_case_validation import assert_error
 
 AVE = json.loads((ROOT / "examples" / "data" / "ave-axles.json").read_text())

@@ -12,8 +12,8 @@ import pytest
 from conftest import ROOT, case_dict
 
 from solver import build_model, parse_case, run_sweep, solve_speed
-from solver.case.library import HSLM_A, hslm_a_axles
 from solver.case.describe import describe_train
+from solver.case.library import HSLM_A, hslm_a_axles
 from solver.model.trains import train_layout
 from solver.model.vehicles import G
 from solver.post.results import results_schema

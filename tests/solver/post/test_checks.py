@@ -45,7 +45,8 @@ def test_filter_is_scipys_butterworth_and_sosfiltfilt(order, wn):
     sos = butterworth_sos(order, wn)
     b, a = scipy.signal.sos2tf(sos)  # the cascade's transfer function: poles, zeros and gain at once
     b_ref, a_ref = scipy.signal.butter(order, wn)
-    assert np.abs(b - b_ref).max() <= 1e-12 * np.abs(b_ref).max() and np.abs(a - a_ref).max() <= 1e-12 * np.abs(a_ref).max()
+    for got, want in ((b, b_ref), (a, a_ref)):
+        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
     x = np.random.default_rng(7).standard_normal(3000).cumsum()
     padlen = 3 * (2 * len(sos) + 1)
     want = scipy.signal.sosfiltfilt(sos, x, padlen=padlen)
