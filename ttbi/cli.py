@@ -105,14 +105,13 @@ def parse_speeds(text: str) -> tuple[float, float, float]:
 
 def case_line(case) -> str:
     """One line describing a valid case."""
-    from solver.model.trains import describe_train
-    from solver.post.envelope import describe_trains
+    from solver.case.describe import describe_trains
 
     s = case.analysis.speeds
     spans = " + ".join("/".join(f"{x:g}" for x in b.spans) for b in case.bridges)
     track = (f"track {case.track.left_approach:g} + {case.bridges_length:g} + {case.track.right_approach:g} m"
              if case.track else "no track")
-    trains = describe_trains(case) if case.several_trains else describe_train(case)
+    trains = describe_trains(case)
     return (f"{case.name!r}: {trains}, bridges {spans} m, {track}, "
             f"l = {case.mesh.element_length:g} m, {s.count} speeds {s.start:g}–{s.stop:g} m/s")
 
@@ -140,7 +139,7 @@ def configure_sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speeds", metavar="START:STOP:STEP",
                         help="speed range in m/s, STOP inclusive (default: the case's analysis.speeds)")
     parser.add_argument("--workers", type=_positive_int, default=1, metavar="N",
-                        help="processes over the speeds (default 1)")
+                        help="threads over the speeds (default 1)")
     parser.add_argument("--plot", action="store_true", help="also write DMF and peak figures (PNG, SVG) to DIR")
     parser.add_argument("--xlsx", action="store_true", help="also write results.xlsx (a sheet per train, units in "
                         "the headers)")
@@ -348,7 +347,7 @@ def configure_study(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="directory for each variant's results, "
                         "comparison.json and the overlay figures")
     parser.add_argument("--workers", type=_positive_int, default=1, metavar="N",
-                        help="processes over the speeds of each variant (default 1)")
+                        help="threads over the speeds of each variant (default 1)")
 
 
 def run_study(args: argparse.Namespace) -> int:

@@ -32,7 +32,6 @@ import numpy as np
 
 from solver.case import Case
 from solver.case.consist import vehicle_groups
-from solver.case.library import HSLM_A
 
 
 @dataclass(frozen=True)
@@ -95,9 +94,9 @@ def _car(spec, front: float) -> CarSpec:
 def train_layout(case: Case) -> TrainLayout:
     """The axle layout of the train of a one-train case (:meth:`solver.case.Case.consist`)."""
     consist = case.consist()
-    x = consist.axle_positions
+    x = np.array(consist.axle_positions, dtype=float)
     return TrainLayout(consist.name, tuple(_car(spec, front) for spec, front in consist.vehicles), -x,
-                       consist.axle_loads, consist.length)
+                       np.array(consist.axle_loads, dtype=float), consist.length)
 
 
 def train_summary(case: Case, vehicles) -> dict:
@@ -114,21 +113,6 @@ def train_summary(case: Case, vehicles) -> dict:
     out.update(models=sorted({c.model for c in layout.cars}) or ["moving_force"], n_vehicles=layout.n_vehicles,
                n_axles=int(vehicles.n_wheels), length=layout.length, weight=float(vehicles.load.sum()))
     return out
-
-
-def describe_train(case: Case) -> str:
-    """One line naming the train of a one-train case, e.g. ``5 × full vehicle``, ``HSLM-A1 (50 moving axle
-    forces)``, ``consist of 6 vehicles (full, half, moving_force)``."""
-    train, layout = case.single_train, train_layout(case)
-    if train.kind == "library" and train.library in HSLM_A:
-        return f"{train.library} ({layout.force_offsets.size} moving axle forces)"
-    if train.kind == "axles":
-        return f"{train.name or 'axle train'} ({layout.force_offsets.size} moving axle forces)"
-    models = sorted({c.model for c in layout.cars})
-    if len(models) == 1 and train.kind != "consist":
-        name = f" {train.library}" if train.kind == "library" else ""
-        return f"{layout.n_vehicles} × {models[0]}{name} vehicle"
-    return f"consist of {layout.n_vehicles} vehicles ({', '.join(models)})"
 
 
 #: Axles closer than this belong to one bogie (or one axle group) when a train is given by its axles [m].
@@ -153,7 +137,7 @@ def characteristic_length(case: Case) -> tuple[float | None, str]:
                           "the coupled vehicles differ in length")
         g, Ld = coupled[0]
         return lengths.pop(), f"d = L1 + L2 + Ld = {g.L1:g} + {g.L2:g} + {Ld:g} m"
-    x = consist.axle_positions
+    x = np.array(consist.axle_positions)
     breaks = np.flatnonzero(np.diff(x) > BOGIE_SPAN) + 1
     centres = [float(np.mean(group)) for group in np.split(x, breaks)]
     if len(centres) < 3:
