@@ -27,9 +27,12 @@ STUDY = {"name": "verification bridge damping", "base": VERIFICATION, "speeds": 
 
 
 def variant_case(z: float) -> dict:
+    """The case of the variant ζ = z: the study sets its damping, its name and its speeds (which the results,
+    carrying the case as run, show)."""
     case = copy.deepcopy(VERIFICATION)
     case["bridges"][0]["damping_ratio"] = z
     case["name"] = f"{VERIFICATION['name']} [ζ = {z:g}]"
+    case["analysis"]["speeds"] = SPEEDS
     return case
 
 
