@@ -18,6 +18,7 @@ from sqlalchemy.orm import Session
 
 from app.core.config import Settings, get_settings
 from app.core.db import session_scope
+from app.display import Units
 from app.models import ErrorPublic, JobCreate
 from solver import Case, CaseError, parse_case
 
@@ -90,5 +91,8 @@ JobRequest = Annotated[JobCreate, Depends(job_request)]
 
 Partial = Annotated[bool, Query(description="While the job runs (or after it failed or was cancelled): "
                                             "the speeds stored so far, instead of 409")]
+#: ``?units=`` of the plot routes: the API's SI (default) or the dashboard's (mm, kN·m, kN, a km/h axis).
+UnitsQuery = Annotated[Units, Query(description="si: m, N m, N; display: mm, kN·m, kN and a km/h axis, "
+                                                "as the dashboard shows them")]
 #: The error responses of the routes that read a job's results.
 RESULT_ERRORS = {404: {"model": ErrorPublic}, 409: {"model": ErrorPublic, "description": "The job is not finished"}}

@@ -8,7 +8,7 @@ from typing import Literal
 from fastapi import APIRouter
 from fastapi.responses import Response
 
-from app.api.deps import RESULT_ERRORS, OwnerDep, Partial, SessionDep
+from app.api.deps import RESULT_ERRORS, OwnerDep, Partial, SessionDep, UnitsQuery
 from app.service import results
 from app.service.figures import MEDIA
 
@@ -48,9 +48,17 @@ def read_report(job_id: str, session: SessionDep, owner: OwnerDep, partial: Part
                     headers={"Content-Disposition": f'inline; filename="{job_id}.pdf"'})
 
 
+@router.get("/{job_id}/plots", responses=RESULT_ERRORS)
+def list_plots(job_id: str, session: SessionDep, owner: OwnerDep, partial: Partial = False) -> dict:
+    """The plots of the job's results, in the order the dashboard shows them: ``<monitor>-<quantity>-dmf``
+    where the monitor has a DMF of that quantity, ``<monitor>-<quantity>-peak`` for every quantity of every
+    monitor, and ``contact-force-peak``."""
+    return results.job_plots(session, job_id, owner, partial)
+
+
 @router.get("/{job_id}/plots/{name}.{fmt}", response_class=Response,
             responses={**RESULT_ERRORS, 200: {"content": {"image/png": {}, "image/svg+xml": {}}}})
 def read_plot(job_id: str, name: str, fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDep,
-              partial: Partial = False) -> Response:
+              partial: Partial = False, units: UnitsQuery = "si") -> Response:
     """``<monitor>-<quantity>-dmf`` or ``-peak`` against speed, or ``contact-force-peak``."""
-    return Response(results.job_plot(session, job_id, owner, name, fmt, partial), media_type=MEDIA[fmt])
+    return Response(results.job_plot(session, job_id, owner, name, fmt, partial, units), media_type=MEDIA[fmt])
