@@ -32,19 +32,20 @@ class Train(Strict):
     n_vehicles: int = Field(ge=1, le=200, description="Number of identical vehicles N_v [-]")
     Ld: float = positive("m", "Rear bogie centre of a vehicle to front bogie centre of the next, L_d")
 
-    kind: ClassVar[str] = "uniform"
+    kind: ClassVar[Literal["uniform"]] = "uniform"
 
 
 class LibraryTrain(Strict):
     """A named load model (:mod:`solver.case.library`): EN 1991-2 HSLM-A1 … A10 as moving axle forces, or the
     paper's Table 1 train (``model`` full, half or moving_force; ``n_vehicles``, default 5)."""
 
-    library: Literal[LIBRARY] = Field(description="HSLM-A1 … HSLM-A10 (EN 1991-2) or lou2007-table1")
+    library: Literal[LIBRARY] = Field(  # type: ignore[valid-type]  # a Literal of the library's names
+        description="HSLM-A1 … HSLM-A10 (EN 1991-2) or lou2007-table1")
     model: Literal["full", "half", "moving_force"] | None = Field(
         default=None, description="Vehicle model of lou2007-table1 (default full); HSLM-A is moving forces")
     n_vehicles: int | None = Field(default=None, ge=1, le=200, description="Vehicles of lou2007-table1 (default 5) [-]")
 
-    kind: ClassVar[str] = "library"
+    kind: ClassVar[Literal["library"]] = "library"
 
     @model_validator(mode="after")
     def _fits_the_library(self) -> LibraryTrain:
@@ -84,7 +85,7 @@ class ConsistTrain(Strict):
     vehicles: list[ConsistVehicle] = Field(min_length=1, max_length=200, description=(
         "The vehicles from the leading one, each with its model, masses, suspensions, geometry, Ld and count"))
 
-    kind: ClassVar[str] = "consist"
+    kind: ClassVar[Literal["consist"]] = "consist"
 
     @property
     def n_vehicles(self) -> int:
@@ -92,7 +93,7 @@ class ConsistTrain(Strict):
 
     @model_validator(mode="after")
     def _coupled(self) -> ConsistTrain:
-        problems = []  # located like pydantic's own errors: through the vehicle's union tag (its model)
+        problems: list[tuple[tuple, Any, str]] = []  # located like pydantic's errors: through the union tag
         for k, v in enumerate(self.vehicles):
             nxt = v if v.count > 1 else (self.vehicles[k + 1] if k + 1 < len(self.vehicles) else None)
             if nxt is None:
@@ -135,7 +136,7 @@ class AxleTrain(Strict):
     axles: list[Axle] = Field(min_length=1, max_length=MAX_AXLES, description=(
         f"The axles from the first (x = 0) to the last, x increasing; at most {MAX_AXLES}"))
 
-    kind: ClassVar[str] = "axles"
+    kind: ClassVar[Literal["axles"]] = "axles"
 
     @model_validator(mode="after")
     def _in_running_order(self) -> AxleTrain:
@@ -329,7 +330,8 @@ class PsdIrregularity(Strict):
     cosines with wavelengths in [wavelength_min, wavelength_max] and random phases from ``seed``."""
 
     kind: Literal["psd"] = Field(description="The form tag: psd")
-    spectrum: Literal[SPECTRA] = Field(description="german_low, german_high (high-speed track), fra_1 … fra_6")
+    spectrum: Literal[SPECTRA] = Field(  # type: ignore[valid-type]  # a Literal of the spectra's names
+        description="german_low, german_high (high-speed track), fra_1 … fra_6")
     seed: int = Field(ge=0, le=2**63 - 1, description="Seed of the random phases [-]")
     wavelength_min: float = positive("m", "Shortest wavelength λ_min")
     wavelength_max: float = positive("m", "Longest wavelength λ_max")

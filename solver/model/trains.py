@@ -27,6 +27,7 @@ and so here to one :class:`TrainLayout`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -105,7 +106,7 @@ def train_summary(case: Case, vehicles) -> dict:
     length [m] and weight (sum of the static axle loads) [N]; ``vehicles`` is the case's
     :class:`solver.model.vehicles.VehicleSet`."""
     train, layout = case.single_train, train_layout(case)
-    out = {"kind": train.kind}
+    out: dict[str, Any] = {"kind": train.kind}
     if train.kind == "library":
         out["library"] = train.library
     elif train.kind == "axles" and train.name:

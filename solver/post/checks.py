@@ -72,6 +72,8 @@ def evaluate_checks(case: Case, document: dict) -> dict:
     Per-speed values are read from the document's monitor blocks (of the envelope where the case runs
     several trains: its ``governing_train`` lists name the train at each speed)."""
     spec = case.checks
+    if spec is None:
+        raise ValueError("the case asks for no code checks (its checks field is not set)")
     v_max = SPEED_FACTOR * spec.design_speed
     speeds = document["speeds"]
     use = [i for i, v in enumerate(speeds) if v <= v_max * (1 + 1e-12)]
@@ -110,11 +112,11 @@ def evaluate_checks(case: Case, document: dict) -> dict:
         d = e["displacement"]
         rows += [(max(d["max"][i], -d["min"][i]) / limit, max(d["max"][i], -d["min"][i]), name, i) for i in use]
     best = _governing(rows)
-    limit = None if best is None else case.locate(bridge[best[2]]["x"], bridge[best[2]].get("bridge")).span_length \
-        / spec.deflection_span_ratio
+    governing_limit = None if best is None else case.locate(bridge[best[2]]["x"], bridge[best[2]].get("bridge")) \
+        .span_length / spec.deflection_span_ratio
     d_trains = trains_of(bridge[best[2]], "displacement", "max") if best else None
     items.append(_item("deck_deflection", "EN 1990 A2.4.4.2.3(1)", f"peak vertical deck deflection, limit "
-                       f"L/{spec.deflection_span_ratio:g} of the monitor's span", "m", limit, best, speeds, d_trains,
+                       f"L/{spec.deflection_span_ratio:g} of the monitor's span", "m", governing_limit, best, speeds, d_trains,
                        **({} if best is None else {"span": case.locate(bridge[best[2]]["x"],
                                                                         bridge[best[2]].get("bridge")).span_length})))
 

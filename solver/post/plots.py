@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib import rc_context
 from matplotlib.axes import Axes
-from matplotlib.figure import Figure
+from matplotlib.figure import Figure, FigureBase
 
 #: Words for the quantities of a monitor, as axis labels.
 QUANTITY_LABELS = {"displacement": "vertical displacement", "acceleration": "vertical acceleration |a|",
@@ -229,14 +229,15 @@ def plot_contact(document: dict, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def figure_bytes(fig: Figure, fmt: str, dpi: float = 100) -> bytes:
-    """The figure as ``png`` or ``svg`` bytes (SVG text kept as searchable ``<text>``, no date stamp)."""
+def figure_bytes(fig: FigureBase, fmt: str, dpi: float = 100) -> bytes:
+    """The figure ``fig`` (or the figure that holds it, ``ax.figure`` of any axes) as ``png`` or ``svg`` bytes
+    (SVG text kept as searchable ``<text>``, no date stamp)."""
     if fmt not in FORMATS:
         raise ValueError(f"format must be one of {', '.join(FORMATS)}, not {fmt!r}")
     buffer = io.BytesIO()
     metadata = {"Date": None} if fmt == "svg" else {"Software": None}
     with rc_context({"svg.fonttype": "none", "svg.hashsalt": "ttbi"}):
-        fig.savefig(buffer, format=fmt, dpi=dpi, metadata=metadata)
+        fig.get_figure(root=True).savefig(buffer, format=fmt, dpi=dpi, metadata=metadata)
     return buffer.getvalue()
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import io
 import json
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 from fpdf import FPDF
@@ -233,11 +234,19 @@ def _peak_rows(document: dict, monitor: str) -> list[list[str]]:
     return rows
 
 
+def _to_kmh(v: Any) -> Any:
+    return v * KMH
+
+
+def _from_kmh(k: Any) -> Any:
+    return k / KMH
+
+
 def _figure_png(document: dict, name: str) -> bytes:
     """A figure of :mod:`solver.post.plots` with km/h on a second speed axis at the top."""
     ax = plots.draw_figure(document, name)
     ax.set_title("")  # the report's headings say what it is
-    top = ax.secondary_xaxis("top", functions=(lambda v: v * KMH, lambda k: k / KMH))
+    top = ax.secondary_xaxis("top", functions=(_to_kmh, _from_kmh))
     top.set_xlabel("train speed [km/h]", fontsize=8)
     top.tick_params(labelsize=7)
     return plots.figure_bytes(ax.figure, "png", dpi=FIGURE_DPI)

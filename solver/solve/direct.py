@@ -34,7 +34,7 @@ def assemble_system(model: Model, x_lead: float, speed: float, accel: float, irr
     wheel_shapes(x_lead, veh.offset, model.l, model.running_dofs.shape[0], shapes, element)
     r, r1, r2 = irregularity(x_lead + veh.offset)
     F = np.zeros(model.n_dof)
-    trip = {"M": ([], [], []), "C": ([], [], []), "K": ([], [], [])}
+    trip: dict[str, tuple[list, list, list]] = {"M": ([], [], []), "C": ([], [], []), "K": ([], [], [])}
 
     def add(kind, rows, cols, block):
         rr, cc = np.meshgrid(rows, cols, indexing="ij")
