@@ -138,8 +138,8 @@ def build_vehicles(case: Case) -> VehicleSet:
         s = slice(6 * b, 6 * b + 6)
         M[s, s], C[s, s], K[s, s] = Mj, Cj, Kj
     blocks_M, blocks_C, blocks_K = (np.array([blk[i] for blk in blocks]).reshape(-1, 6, 6) for i in range(3))
-    columns: dict[str, list[float]] = {key: [] for key in ("offset", "load", "m_w", "k_p", "c_p", "bogie_y", "bogie_theta", "arm",
-                                   "wheel_vehicle", "wheel_block")}
+    columns: dict[str, list[float]] = {key: [] for key in (
+        "offset", "load", "m_w", "k_p", "c_p", "bogie_y", "bogie_theta", "arm", "wheel_vehicle", "wheel_block")}
     vehicle_dof, block = [], 0
     for j, car in enumerate(cars):
         L1, L2, Lt, mc, mt, mw = car.L1, car.L2, car.Lt, car.m_c, car.m_t, car.m_w

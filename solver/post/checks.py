@@ -116,7 +116,8 @@ def evaluate_checks(case: Case, document: dict) -> dict:
         .span_length / spec.deflection_span_ratio
     d_trains = trains_of(bridge[best[2]], "displacement", "max") if best else None
     items.append(_item("deck_deflection", "EN 1990 A2.4.4.2.3(1)", f"peak vertical deck deflection, limit "
-                       f"L/{spec.deflection_span_ratio:g} of the monitor's span", "m", governing_limit, best, speeds, d_trains,
+                       f"L/{spec.deflection_span_ratio:g} of the monitor's span", "m", governing_limit, best, speeds,
+                       d_trains,
                        **({} if best is None else {"span": case.locate(bridge[best[2]]["x"],
                                                                         bridge[best[2]].get("bridge")).span_length})))
 

@@ -14,6 +14,8 @@ import pytest
 from matplotlib.figure import Figure
 
 from solver.post import plots
+
+ROOT = Path(__file__).resolve().parents[3]
 from solver.post.results import results_schema
 
 NAME = "Test <case> & 'quotes' -- costs $5"
