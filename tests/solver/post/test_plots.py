@@ -14,9 +14,9 @@ import pytest
 from matplotlib.figure import Figure
 
 from solver.post import plots
+from solver.post.results import results_schema
 
 ROOT = Path(__file__).resolve().parents[3]
-from solver.post.results import results_schema
 
 NAME = "Test <case> & 'quotes' -- costs $5"
 
