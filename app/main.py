@@ -5,10 +5,13 @@ from __future__ import annotations
 import logging
 from contextlib import asynccontextmanager
 
+import anyio
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import TimeoutError as SQLAlchemyTimeoutError
 
 import solver
 from app.api.main import api_router
@@ -72,6 +75,16 @@ def _refused(_request: Request, exc: Refused) -> JSONResponse:
     return JSONResponse({"detail": exc.detail}, status_code=exc.status)
 
 
+def _store_busy(_request: Request, exc: DBAPIError | SQLAlchemyTimeoutError) -> JSONResponse:
+    """The store is busy (no pooled connection within TTBI_DB_POOL_TIMEOUT, or SQLite still locked after its
+    busy timeout): 503, to be tried again; any other database error is the server's (500)."""
+    if isinstance(exc, DBAPIError) and not db.is_busy(exc):
+        raise exc
+    log.warning("store busy: %s", type(exc).__name__)
+    return JSONResponse({"detail": "The store is busy: try again in a few seconds"}, status_code=503,
+                        headers={"Retry-After": "2"})
+
+
 def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
     errors = [{"loc": list(e["loc"]), "path": json_path(tuple(e["loc"])), "msg": e["msg"]} for e in exc.errors()]
     return _case_error(request, solver.CaseError(errors))
@@ -93,6 +106,7 @@ def _openapi(app: FastAPI) -> dict:
 @asynccontextmanager
 async def lifespan(app: FastAPI):
     settings = get_settings()
+    anyio.to_thread.current_default_thread_limiter().total_tokens = settings.api_threads
     db.create_schema(settings)
     if settings.tokens:
         log.info("access control on: %d bearer token(s) accepted", len(settings.tokens))
@@ -113,6 +127,8 @@ def create_app() -> FastAPI:
     app.add_exception_handler(solver.CaseError, _case_error)
     app.add_exception_handler(Refused, _refused)
     app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(SQLAlchemyTimeoutError, _store_busy)
+    app.add_exception_handler(DBAPIError, _store_busy)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
     app.openapi = lambda: _openapi(app)
     return app

@@ -10,27 +10,42 @@ from __future__ import annotations
 import hashlib
 import hmac
 import json
-from collections.abc import Iterator
-from typing import Annotated, Any
+from collections.abc import Callable
+from typing import Annotated, Any, TypeVar
 
 from fastapi import Depends, HTTPException, Query, Request
-from sqlalchemy.orm import Session
 
 from app.core.config import Settings, get_settings
 from app.core.db import session_scope
 from app.models import ErrorPublic, JobCreate
 from solver import Case, CaseError, parse_case
 
+T = TypeVar("T")
+
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 
 
-def get_session(settings: SettingsDep) -> Iterator[Session]:
-    """A read transaction for the request (writes open their own short write transaction)."""
-    with session_scope(settings) as session:
-        yield session
+class Reader:
+    """Runs one read of a route in its own short transaction: ``read(fn, *args)`` is ``fn(session, *args)``.
+
+    The connection goes back to the pool when ``fn`` returns, before FastAPI validates and serialises the
+    response (a request-scoped session would hold it meanwhile, and concurrent requests would queue on the
+    pool); writes open their own short write transaction.
+    """
+
+    def __init__(self, settings: Settings):
+        self.settings = settings
+
+    def __call__(self, fn: Callable[..., T], *args: Any) -> T:
+        with session_scope(self.settings) as session:
+            return fn(session, *args)
 
 
-SessionDep = Annotated[Session, Depends(get_session)]
+def get_reader(settings: SettingsDep) -> Reader:
+    return Reader(settings)
+
+
+ReadDep = Annotated[Reader, Depends(get_reader)]
 
 
 def owner_of(token: str) -> str:

@@ -30,6 +30,11 @@ class Settings(BaseSettings):
     queue: str = Field("ttbi", min_length=1, description="Celery queue of the block tasks")
     api_host: str = Field("127.0.0.1", description="Address the API binds to")
     api_port: int = Field(8000, ge=1, le=65535)
+    api_threads: int = Field(40, ge=1, description="Threads of the API process that run the routes")
+    db_pool_size: int = Field(10, ge=1, description="Database connections kept open per process; the API may "
+                                                    "open more, up to TTBI_API_THREADS in all")
+    db_pool_timeout: float = Field(10.0, gt=0, description="Seconds a request waits for a database connection "
+                                                            "before it gets 503")
     worker_concurrency: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1,
                                     description="Prefork pool processes per worker")
 

@@ -35,7 +35,9 @@ from sqlalchemy import (
     event,
 )
 from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.exc import DBAPIError, OperationalError
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
+from sqlalchemy.pool import NullPool
 
 from app.core.config import Settings
 
@@ -174,11 +176,19 @@ _makers: dict[str, tuple[sessionmaker, sessionmaker]] = {}
 _lock = threading.Lock()
 
 
+def _pool(settings: Settings) -> dict:
+    """The connection pool of an engine: as many connections in all as the API has threads, so a request
+    never waits for a connection held by another thread that is not using it (routes hold one only
+    inside a short transaction); a wait past ``db_pool_timeout`` raises, and the API answers 503."""
+    size = min(settings.db_pool_size, settings.api_threads)
+    return {"pool_size": size, "max_overflow": settings.api_threads - size, "pool_timeout": settings.db_pool_timeout}
+
+
 def _sqlite_engine(url, settings: Settings) -> Engine:
     if url.database and url.database != ":memory:":
         Path(url.database).parent.mkdir(parents=True, exist_ok=True)
     engine = create_engine(url, connect_args={"timeout": settings.sqlite_busy_timeout_ms / 1000,
-                                              "check_same_thread": False})
+                                              "check_same_thread": False}, **_pool(settings))
 
     @event.listens_for(engine, "connect")
     def _on_connect(dbapi_connection, _record) -> None:
@@ -206,11 +216,25 @@ def get_engine(settings: Settings) -> Engine:
             if url.get_backend_name() == "sqlite":
                 engine = _sqlite_engine(url, settings)
             else:
-                engine = create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10)
+                engine = create_engine(url, pool_pre_ping=True, **_pool(settings))
             _engines[key] = engine
             _makers[key] = (sessionmaker(engine, expire_on_commit=False),
                             sessionmaker(engine.execution_options(ttbi_write=True), expire_on_commit=False))
         return _engines[key]
+
+
+def probe(settings: Settings, timeout: float = 2.0) -> None:
+    """``SELECT 1`` on a connection of its own (not the pool's, which busy requests may hold), failing after
+    ``timeout`` seconds: ``/health`` answers even when every pooled connection is taken."""
+    url = make_url(settings.database_url.get_secret_value())
+    args = ({"timeout": timeout, "check_same_thread": False} if url.get_backend_name() == "sqlite"
+            else {"connect_timeout": max(1, round(timeout))})
+    engine = create_engine(url, poolclass=NullPool, connect_args=args)
+    try:
+        with engine.connect() as conn:
+            conn.exec_driver_sql("SELECT 1")
+    finally:
+        engine.dispose()
 
 
 def forget_engine() -> None:
@@ -229,6 +253,11 @@ def close_engines() -> None:
             engine.dispose()
         _engines.clear()
         _makers.clear()
+
+
+def is_busy(exc: DBAPIError) -> bool:
+    """A SQLite lock still held after the busy timeout ("database is locked")."""
+    return isinstance(exc, OperationalError) and "database is locked" in str(exc.orig)
 
 
 def backend_name(settings: Settings) -> str:

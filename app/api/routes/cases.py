@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
-from app.api.deps import CaseRequest, OwnerDep, SessionDep, SettingsDep
+from app.api.deps import CaseRequest, OwnerDep, ReadDep, SettingsDep
 from app.core import store
 from app.core.db import CaseRow, session_scope
 from app.models import CasePublic, ErrorPublic
@@ -31,5 +31,5 @@ def create_case(case: CaseRequest, settings: SettingsDep, owner: OwnerDep, respo
 
 
 @router.get("/{case_id}", response_model=CasePublic, responses={404: {"model": ErrorPublic}})
-def read_case(case_id: str, session: SessionDep, owner: OwnerDep) -> CasePublic:
-    return case_public(case_or_404(session, case_id, owner))
+def read_case(case_id: str, read: ReadDep, owner: OwnerDep) -> CasePublic:
+    return case_public(read(case_or_404, case_id, owner))

@@ -9,7 +9,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
-from app.api.deps import RESULT_ERRORS, OwnerDep, SessionDep
+from app.api.deps import RESULT_ERRORS, OwnerDep, ReadDep
 from app.service import results
 from app.service.figures import MEDIA
 
@@ -22,12 +22,12 @@ Stat = Literal["max", "min", "max_abs", "dmf", "dmf_min"]
 @router.get("/plot.{fmt}", response_class=Response,
             responses={**RESULT_ERRORS, 422: {"description": "No compared job has that monitor and statistic"},
                        200: {"content": {"image/png": {}, "image/svg+xml": {}}}})
-def compare_plot(fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDep,
+def compare_plot(fmt: Literal["png", "svg"], read: ReadDep, owner: OwnerDep,
                  job: Annotated[list[str], Query(min_length=1, max_length=20, description="Job ids, in legend order")],
                  monitor: Annotated[str, Query(min_length=1, max_length=80)],
                  quantity: Quantity, stat: Stat) -> Response:
     """The jobs that have ``monitor``'s ``quantity.stat``, against speed (the speeds stored so far of
     unfinished jobs)."""
     filename = f"compare-{monitor}-{quantity}-{stat}.{fmt}"
-    return Response(results.compare_plot(session, owner, job, monitor, quantity, stat, fmt), media_type=MEDIA[fmt],
+    return Response(read(results.compare_plot, owner, job, monitor, quantity, stat, fmt), media_type=MEDIA[fmt],
                     headers={"Content-Disposition": f'attachment; filename="{filename}"'})

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Header, Query
 from fastapi.responses import JSONResponse
 
-from app.api.deps import JobRequest, JsonBody, OwnerDep, SessionDep, SettingsDep
+from app.api.deps import JobRequest, JsonBody, OwnerDep, ReadDep, SettingsDep
 from app.core.cache import canonical_hash
 from app.core.db import JobRow
 from app.models import ErrorPublic, JobPublic, JobsPublic
@@ -38,15 +38,15 @@ def create_job(request: JobRequest, body: JsonBody, settings: SettingsDep, owner
 
 
 @router.get("", response_model=JobsPublic)
-def list_jobs(session: SessionDep, owner: OwnerDep, limit: Annotated[int, Query(ge=1, le=100)] = 20,
+def list_jobs(read: ReadDep, owner: OwnerDep, limit: Annotated[int, Query(ge=1, le=100)] = 20,
               offset: Annotated[int, Query(ge=0)] = 0) -> JobsPublic:
     """The caller's jobs, newest first."""
-    return jobs.jobs_page(session, owner, limit, offset)
+    return read(jobs.jobs_page, owner, limit, offset)
 
 
 @router.get("/{job_id}", response_model=JobPublic, responses={404: {"model": ErrorPublic}})
-def read_job(job_id: str, session: SessionDep, owner: OwnerDep) -> JobPublic:
-    return jobs.read_job(session, job_id, owner)
+def read_job(job_id: str, read: ReadDep, owner: OwnerDep) -> JobPublic:
+    return read(jobs.read_job, job_id, owner)
 
 
 @router.delete("/{job_id}", status_code=202, response_model=JobPublic,

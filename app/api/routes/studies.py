@@ -9,7 +9,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Header, Query
 from fastapi.responses import JSONResponse, Response
 
-from app.api.deps import JsonBody, OwnerDep, Partial, SessionDep, SettingsDep
+from app.api.deps import JsonBody, OwnerDep, Partial, ReadDep, SettingsDep
 from app.models import ErrorPublic, ExampleStudiesPublic, StudiesPublic, StudyPublic
 from app.service import studies
 from app.service.figures import MEDIA
@@ -38,15 +38,15 @@ def create_study(body: JsonBody, settings: SettingsDep, owner: OwnerDep,
 
 
 @router.get("", response_model=StudiesPublic)
-def list_studies(session: SessionDep, owner: OwnerDep, limit: Annotated[int, Query(ge=1, le=100)] = 20,
+def list_studies(read: ReadDep, owner: OwnerDep, limit: Annotated[int, Query(ge=1, le=100)] = 20,
                  offset: Annotated[int, Query(ge=0)] = 0) -> StudiesPublic:
     """The caller's studies, newest first."""
-    return studies.studies_page(session, owner, limit, offset)
+    return read(studies.studies_page, owner, limit, offset)
 
 
 @router.get("/{study_id}", response_model=StudyPublic, responses={404: {"model": ErrorPublic}})
-def read_study(study_id: str, session: SessionDep, owner: OwnerDep) -> StudyPublic:
-    return studies.read_study(session, study_id, owner)
+def read_study(study_id: str, read: ReadDep, owner: OwnerDep) -> StudyPublic:
+    return read(studies.read_study, study_id, owner)
 
 
 @router.delete("/{study_id}", status_code=202, response_model=StudyPublic, responses={404: {"model": ErrorPublic}})
@@ -56,19 +56,19 @@ def cancel_study(study_id: str, settings: SettingsDep, owner: OwnerDep) -> Study
 
 
 @router.get("/{study_id}/comparison", responses={404: {"model": ErrorPublic}, 409: {"model": ErrorPublic}})
-def read_comparison(study_id: str, session: SessionDep, owner: OwnerDep, partial: Partial = False) -> dict:
+def read_comparison(study_id: str, read: ReadDep, owner: OwnerDep, partial: Partial = False) -> dict:
     """Per variant (in the study's order) its label, job and results document, and the overlay figures
     (``plots/<name>.png|svg``) every variant can draw."""
-    return studies.comparison(session, study_id, owner, partial)
+    return read(studies.comparison, study_id, owner, partial)
 
 
 @router.get("/{study_id}/plots/{name}.{fmt}", response_class=Response,
             responses={404: {"model": ErrorPublic}, 409: {"model": ErrorPublic},
                        200: {"content": {"image/png": {}, "image/svg+xml": {}}}})
-def read_overlay(study_id: str, name: str, fmt: Literal["png", "svg"], session: SessionDep, owner: OwnerDep,
+def read_overlay(study_id: str, name: str, fmt: Literal["png", "svg"], read: ReadDep, owner: OwnerDep,
                  partial: Partial = False) -> Response:
     """``<monitor>-<quantity>-<stat>`` against speed, one line per variant, the legend naming each
     (stat: dmf, dmf_min, max, min or max_abs)."""
-    body = studies.overlay_plot(session, study_id, owner, name, fmt, partial)
+    body = read(studies.overlay_plot, study_id, owner, name, fmt, partial)
     return Response(body, media_type=MEDIA[fmt],
                     headers={"Content-Disposition": f'inline; filename="study-{study_id[:8]}-{name}.{fmt}"'})
