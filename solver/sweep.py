@@ -14,19 +14,19 @@ together into the results document.
 
 from __future__ import annotations
 
-import math
 import multiprocessing
 import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 import scipy.linalg
 
 from solver.case import Case, train_cases, uses_modal
-from solver.model import Model, build_model, passage_time
+from solver.case.size import TimeGrid, static_positions
+from solver.case.size import time_grid as case_time_grid
+from solver.model import Model, build_model
 from solver.model.irregularity import Irregularity, shortest_wavelength
 from solver.model.irregularity import describe as describe_irregularity
 from solver.model.kinematics import Motion, wheel_shapes_over_time
@@ -44,24 +44,10 @@ from solver.solve.woodbury import banded_upper, march_woodbury
 Path = Literal["woodbury", "direct"]
 _MARCH = {"woodbury": march_woodbury, "direct": march_direct}
 
-@dataclass(frozen=True)
-class TimeGrid:
-    """Equal steps Δt [s]: ``n_passage`` over the passage, ``n_total`` with the free-vibration tail."""
-
-    dt: float
-    n_passage: int
-    n_total: int
-
-
 def time_grid(model: Model, speed: float) -> TimeGrid:
-    analysis = model.case.analysis
-    T = passage_time(model.case, speed, model.passage_length)
-    n = analysis.time_steps
-    if analysis.dt_max:
-        n = max(n, math.ceil(T / analysis.dt_max - 1e-9))
-    dt = T / n
-    tail = math.ceil(analysis.free_vibration_time / dt - 1e-9) if analysis.free_vibration_time > 0 else 0
-    return TimeGrid(dt, n, n + tail)
+    """The model's time grid at ``speed`` [m/s] (:func:`solver.case.size.time_grid`: the rule the service sizes
+    jobs with)."""
+    return case_time_grid(model.case, speed)
 
 
 def solve_history(model: Model, speed: float, path: Path = "woodbury",
@@ -172,8 +158,7 @@ def static_reference(model: Model) -> dict:
 
     Returns ``{"positions": n, "dx": Δx, "monitors": {name: {"displacement"|"moment": {"static_max", "static_min"}}}}``.
     """
-    dx = model.l / 10
-    n_pos = int(math.ceil(model.passage_length / dx - 1e-9)) + 1
+    dx, n_pos = static_positions(model.case)
     x_lead = np.arange(n_pos) * dx
     motion = Motion(1.0, 0.0)  # x_lead = t: the positions stand in for time
     veh = model.vehicles

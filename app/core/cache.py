@@ -43,6 +43,11 @@ class LRU:
                 self.items.popitem(last=False)
         return value
 
+    def peek(self, key: str) -> Any:
+        """The value of ``key`` if it is kept, else None (nothing is made)."""
+        with self.lock:
+            return self.items.get(key)
+
     def clear(self) -> None:
         with self.lock:
             self.items.clear()

@@ -45,6 +45,9 @@ class Settings(BaseSettings):
     # limits
     max_body_bytes: int = Field(1_000_000, ge=1_000, description="Largest request body [bytes]")
     max_job_size: float = Field(2e10, gt=0, description="Largest DOF × time steps × speeds of a job")
+    max_memory_bytes: float = Field(1e9, gt=0, description="Largest memory one piece of work may need: a case's "
+                                                            "static reference, or one speed (solved by a worker, "
+                                                            "or a time history by the API) [bytes]")
     block_size: int = Field(8, ge=1, description="Speeds per block (one task)")
 
     # recovery

@@ -35,6 +35,7 @@ from app.service import figures
 from app.service.errors import Refused
 from app.service.jobs import job_or_404
 from solver.case import BridgeMonitor, VehicleMonitor, train_cases
+from solver.case.size import size_of_case
 from solver.model import default_monitors
 from solver.sweep import extremes_or_none, time_grid
 
@@ -147,13 +148,26 @@ def history(settings: Settings, job_id: str, speed: float, owner: str | None, ma
         row = store.get_case(session, job.case_id, owner)
         case_id, document = row.id, row.document
     case, train = job_train(cache.stored_case(case_id, lambda: document), train)
+    refuse_over_memory(case, v, settings)
+    key = f"{case_id}:{train}:{v!r}:{max_points}"
 
     def compute() -> dict:
-        with _solving:
-            return history_document(case, v, max_points)
+        with _solving:  # another request may have computed it while this one waited
+            return _histories.peek(key) or history_document(case, v, max_points)
 
     out = {"job_id": job_id, **({"train": train} if train is not None else {})}
-    return {**out, **_histories.get(f"{case_id}:{train}:{v!r}:{max_points}", compute)}
+    return {**out, **_histories.get(key, compute)}
+
+
+def refuse_over_memory(case: solver.Case, speed: float, settings: Settings) -> None:
+    """A CaseError (422) when solving ``case`` at ``speed`` here would need more than TTBI_MAX_MEMORY_BYTES
+    (the state history of every DOF at every step, :func:`solver.case.size.size_of_case`)."""
+    size = size_of_case(case, [speed])
+    if size.memory[0] > settings.max_memory_bytes:
+        raise solver.CaseError([{"loc": ["query", "speed"], "path": "$.query.speed", "msg": (
+            f"the time history at {speed:g} m/s needs about {size.memory[0] / 1e9:.3g} GB ({size.n_dof} DOF × "
+            f"{size.steps[0]} time steps: the case's analysis.time_steps), above the limit of "
+            f"{settings.max_memory_bytes / 1e9:.3g} GB (TTBI_MAX_MEMORY_BYTES)")}])
 
 
 def panel_plot(settings: Settings, job_id: str, panel: str, fmt: str, speed: float, owner: str | None,

@@ -13,6 +13,7 @@ of the trains' documents (:mod:`app.service.results`).
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 from sqlalchemy.exc import IntegrityError
@@ -25,8 +26,11 @@ from app.core.db import ACTIVE, CANCELLED, CaseRow, JobRow, session_scope
 from app.models import JobCreate, JobPublic, JobsPublic, Progress
 from app.service.dispatch import send_blocks
 from app.service.errors import Refused
-from solver.case import train_cases
-from solver.sweep import time_grid
+from solver.case import json_path, train_cases
+from solver.case.size import CaseSize, size_of_case
+
+#: One model build (and summary) at a time per API process: a build's memory is bounded by TTBI_MAX_MEMORY_BYTES.
+_building = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -64,31 +68,57 @@ def case_or_404(session: Session, case_id: str, owner: str | None) -> CaseRow:
     return row
 
 
-def _size(case: solver.Case, summary: dict, speeds: list[float]) -> float:
-    model = cache.model_of(case)
-    return float(summary["n_dof"]) * sum(time_grid(model, v).n_total for v in speeds)
+@dataclass(frozen=True)
+class TooLarge:
+    """Why a job is refused by its size: the field of the case to change (``()``: its speeds) and the message."""
+
+    field: tuple[str, ...]
+    msg: str
 
 
-def plan(case: solver.Case, speeds: list[float], settings: Settings) -> tuple[Plan, str | None]:
-    """The job running ``case`` at ``speeds``, and why it is too large (None if it is not)."""
+def _memory_problem(size: CaseSize, settings: Settings) -> TooLarge | None:
+    if size.peak_memory <= settings.max_memory_bytes:
+        return None
+    need = (f"needs about {size.peak_memory / 1e9:.3g} GB, above the limit of {settings.max_memory_bytes / 1e9:.3g} GB "
+            f"(TTBI_MAX_MEMORY_BYTES)")
+    if size.static_memory >= max(size.memory):
+        return TooLarge(("mesh", "element_length"), f"the job needs too much memory: its static reference "
+                        f"({size.n_structure} structure DOF at every train position l/10 apart) {need}; use a "
+                        f"longer mesh.element_length")
+    return TooLarge(("analysis", "time_steps"), f"the job needs too much memory: one speed ({size.n_dof} DOF × "
+                    f"{max(size.steps)} time steps) {need}; use fewer analysis.time_steps or a longer "
+                    f"mesh.element_length")
+
+
+def check_size(case: solver.Case, speeds: list[float], settings: Settings) -> tuple[list[CaseSize], TooLarge | None]:
+    """The sizes of the job running ``case`` at ``speeds`` (one per train, :func:`solver.case.size.size_of_case`,
+    from the case alone: nothing is built) and why it is over the limits (None if it is not)."""
+    sizes = [size_of_case(sub, speeds) for _, sub in train_cases(case)]
+    work = sum(s.dof_steps for s in sizes)
+    if work > settings.max_job_size:
+        parts = (f"{sizes[0].n_dof} DOF × {sizes[0].dof_steps / sizes[0].n_dof / len(speeds):.0f} time steps"
+                 if len(sizes) == 1 else f"{len(sizes)} trains, DOF × time steps summed over them")
+        fewer = "fewer speeds, fewer trains" if len(sizes) > 1 else "fewer speeds"
+        return sizes, TooLarge((), f"the job is too large: {parts} × {len(speeds)} speeds = {work:.3g}, above the "
+                                   f"limit of {settings.max_job_size:.3g} (TTBI_MAX_JOB_SIZE); run {fewer} or "
+                                   f"fewer time steps")
+    for size in sizes:
+        if problem := _memory_problem(size, settings):
+            return sizes, problem
+    return sizes, None
+
+
+def plan(case: solver.Case, speeds: list[float], sizes: list[CaseSize]) -> Plan:
+    """The job running ``case`` at ``speeds``, sized by :func:`check_size`, with its summary: the models are
+    built here, one at a time per API process (:data:`_building`), only for jobs within the limits."""
+    parts = train_cases(case)
+    with _building:
+        summaries = [cache.summary_of(sub) for _, sub in parts]
+    size = sum(s.dof_steps for s in sizes)
     if not case.several_trains:
-        summary = cache.summary_of(case)
-        size = _size(case, summary, speeds)
-        problem = None
-        if size > settings.max_job_size:
-            problem = (f"the job is too large: {summary['n_dof']} DOF × {size / summary['n_dof'] / len(speeds):.0f} "
-                       f"time steps × {len(speeds)} speeds = {size:.3g}, above the limit of "
-                       f"{settings.max_job_size:.3g} (TTBI_MAX_JOB_SIZE); run fewer speeds or fewer time steps")
-        return Plan(case, speeds, summary, size, 1), problem
-    parts = [(name, sub, cache.summary_of(sub)) for name, sub in train_cases(case)]
-    size = sum(_size(sub, summary, speeds) for _, sub, summary in parts)
-    problem = None
-    if size > settings.max_job_size:
-        problem = (f"the job is too large: {len(parts)} trains × {len(speeds)} speeds, DOF × time steps summed "
-                   f"over them = {size:.3g}, above the limit of {settings.max_job_size:.3g} (TTBI_MAX_JOB_SIZE); "
-                   f"run fewer trains, fewer speeds or fewer time steps")
-    summary = {"per_train": [{"name": name, "summary": summary} for name, _, summary in parts]}
-    return Plan(case, speeds, summary, size, len(parts)), problem
+        return Plan(case, speeds, summaries[0], size, 1)
+    summary = {"per_train": [{"name": name, "summary": s} for (name, _), s in zip(parts, summaries)]}
+    return Plan(case, speeds, summary, size, len(parts))
 
 
 def _refuse_over_capacity(session: Session, owner: str | None, settings: Settings) -> None:
@@ -142,11 +172,14 @@ def create_job(request: JobCreate, settings: Settings, owner: str | None, idempo
             case = cache.stored_case(row.id, lambda: row.document)
         _refuse_over_capacity(session, owner, settings)  # before planning: sizing builds the model
     speeds = request.speeds.values() if request.speeds is not None else case.analysis.speeds.values()
-    planned, problem = plan(case, speeds, settings)
+    sizes, problem = check_size(case, speeds, settings)
     if problem:
-        given = request.speeds is not None
-        raise solver.CaseError([{"loc": ["speeds"] if given else [], "path": "$.speeds" if given else "$",
-                                 "msg": problem}])
+        if problem.field:
+            loc = ["case", *problem.field] if request.case_id is None else ["case_id"]
+        else:
+            loc = ["speeds"] if request.speeds is not None else []
+        raise solver.CaseError([{"loc": loc, "path": json_path(tuple(loc)), "msg": problem.msg}])
+    planned = plan(case, speeds, sizes)
     try:
         return submit(settings, owner, planned, request.case_id, idempotency_key, request_hash), 0
     except IntegrityError:  # the same Idempotency-Key raced in: answer with the job that won

@@ -75,16 +75,17 @@ def example_studies() -> ExampleStudiesPublic:
 
 def _plans(variants: list[solver.study.Variant], settings: Settings) -> list[jobs.Plan]:
     """Each variant's job planned; a CaseError naming every variant that is too large."""
-    plans, errors = [], []
+    sized, errors = [], []
     for v in variants:
-        planned, problem = jobs.plan(v["case"], v["case"].analysis.speeds.values(), settings)
-        plans.append(planned)
+        speeds = v["case"].analysis.speeds.values()
+        sizes, problem = jobs.check_size(v["case"], speeds, settings)
+        sized.append((v["case"], speeds, sizes))
         if problem:
             errors.append({"loc": ["variations", v["index"]], "path": f"$.variations[{v['index']}]",
-                           "msg": f"variant {v['index']} ({v['label']}): {problem}"})
+                           "msg": f"variant {v['index']} ({v['label']}): {problem.msg}"})
     if errors:
         raise solver.CaseError(errors)
-    return plans
+    return [jobs.plan(*s) for s in sized]
 
 
 def _study(settings: Settings, study_id: str) -> StudyPublic:

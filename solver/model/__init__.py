@@ -9,6 +9,6 @@
 * :mod:`solver.model.assembly` — the global matrices, monitors and :func:`build_model`.
 """
 
-from solver.model.assembly import BeamElement, Model, MonitorPoint, build_model, default_monitors, passage_time
+from solver.model.assembly import BeamElement, Model, MonitorPoint, build_model, default_monitors
 
-__all__ = ["BeamElement", "Model", "MonitorPoint", "build_model", "default_monitors", "passage_time"]
+__all__ = ["BeamElement", "Model", "MonitorPoint", "build_model", "default_monitors"]

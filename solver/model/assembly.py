@@ -20,13 +20,13 @@ P_h, m_w, k_p, c_p, L_t and the bogie DOFs they hang from).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 
 from solver.case import BridgeMonitor, Case, RailMonitor, VehicleMonitor, elements_in
+from solver.case.size import passage_length
 from solver.model.elements import beam_stiffness, consistent_mass
 from solver.model.irregularity import Irregularity, build_irregularity, smooth
 from solver.model.modes import natural_frequencies, rayleigh_coefficients
@@ -226,7 +226,7 @@ def build_model(case: Case) -> Model:
         K_s=K_s, C_s=C_s, M_s=M_s, elements=elements,
         running_dofs=running_dofs, running_length=len(running) * l,
         vehicles=vehicles, modes=modes, monitors=[],
-        passage_length=case.model_length + case.consist().length, warnings=warnings,
+        passage_length=passage_length(case), warnings=warnings,
         irregularity=build_irregularity(case.irregularity, case.model_length),
     )
     model.monitors = _monitor_points(model, index, n_left, bridge_first_el, n_bridge_el)
@@ -318,12 +318,3 @@ def default_monitors(case: Case) -> list:
     if cars and cars[-1].has_dof:
         out.append(VehicleMonitor(name="car_last_cg", on="vehicle", vehicle=-1, point="cg"))
     return out
-
-
-def passage_time(case: Case, speed: float, distance: float) -> float:
-    """Time [s] for the leading axle to travel ``distance`` [m] from rest position x = 0 at initial
-    speed ``speed`` [m/s] with constant acceleration a: s = v t + a t²/2."""
-    a = case.analysis.acceleration
-    if abs(a) < 1e-12:
-        return distance / speed
-    return (-speed + math.sqrt(speed * speed + 2 * a * distance)) / a

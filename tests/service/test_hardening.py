@@ -58,3 +58,51 @@ def test_200_concurrent_status_reads_all_answer_and_health_meanwhile(service):
     assert [s for s, _ in answers] == [200] * 200
     assert times[-1] < 45, "a status read waited more than 45 s"
     assert health and all(s == 200 and t < 15 for s, t in health), health
+
+
+def peak_rss_mb(pid: int) -> float:
+    """VmHWM: the most resident memory the process ever had [MB]."""
+    line = next(x for x in open(f"/proc/{pid}/status") if x.startswith("VmHWM:"))
+    return int(line.split()[1]) / 1024
+
+
+FINE_MESH = {**VERIFICATION, "name": "fine mesh", "mesh": {"element_length": 0.032}}
+MANY_STEPS = {**VERIFICATION, "name": "a million steps", "analysis": {**VERIFICATION["analysis"], "time_steps": 1_000_000}}
+
+
+def test_a_fine_mesh_is_refused_from_the_case_alone_before_anything_is_built(service):
+    before = peak_rss_mb(service.api.pid)
+    start = time.monotonic()
+    r = service.client.post("/v1/jobs", json={"case": FINE_MESH, "speeds": {"start": 90, "stop": 90, "step": 1}},
+                            headers=AUTH)
+    elapsed = time.monotonic() - start
+    assert r.status_code == 422, r.text
+    error = r.json()["errors"][0]
+    assert error["path"] == "$.case.mesh.element_length" and "TTBI_MAX_MEMORY_BYTES" in error["msg"], error
+    assert elapsed < 5, f"the refusal took {elapsed:.1f} s"
+    assert peak_rss_mb(service.api.pid) - before < 50, "the API built something for a refused job"
+
+
+def test_a_million_time_steps_is_refused_naming_the_field(service):
+    r = service.client.post("/v1/jobs", json={"case": MANY_STEPS, "speeds": {"start": 90, "stop": 90, "step": 1}},
+                            headers=AUTH)
+    assert r.status_code == 422, r.text
+    error = r.json()["errors"][0]
+    assert error["path"] == "$.case.analysis.time_steps" and "GB" in error["msg"], error
+
+
+def test_a_history_over_the_memory_limit_is_refused(service, tmp_path_factory, database_url):
+    """A job accepted under a larger limit (another API's settings) cannot make this API solve a huge history."""
+    big = Service(database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"), TTBI_API_TOKENS=TOKEN,
+                  TTBI_MAX_MEMORY_BYTES="1e11", TTBI_MAX_JOB_SIZE="1e12")
+    try:
+        big.start_api()
+        job = big.post_job({"case": MANY_STEPS, "speeds": {"start": 90, "stop": 90, "step": 1}}, headers=AUTH)
+        big.client.delete(f"/v1/jobs/{job['id']}", headers=AUTH)
+    finally:
+        big.close()
+    before = peak_rss_mb(service.api.pid)
+    r = service.client.get(f"/v1/jobs/{job['id']}/history", params={"speed": 90}, headers=AUTH)
+    assert r.status_code == 422, r.text
+    assert "analysis.time_steps" in r.json()["errors"][0]["msg"]
+    assert peak_rss_mb(service.api.pid) - before < 50
