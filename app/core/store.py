@@ -20,6 +20,7 @@ Rules kept here:
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import NamedTuple
@@ -104,8 +105,21 @@ def list_jobs(session: Session, owner: str | None, limit: int, offset: int) -> t
 
 
 def count_active_jobs(session: Session, owner: str | None) -> int:
+    """The owner's queued or running jobs, counted under :func:`lock_owner` in a write transaction: a job
+    inserted in the same transaction after this count keeps the cap (no other submit of the owner runs
+    between them)."""
+    lock_owner(session, owner)
     return session.scalar(select(func.count()).select_from(JobRow)
                           .where(JobRow.owner == owner, JobRow.status.in_(ACTIVE)))
+
+
+def lock_owner(session: Session, owner: str | None) -> None:
+    """Serialise the owner's submits until the transaction ends.  PostgreSQL: a transaction-level advisory lock
+    on the owner's hash; SQLite: nothing to do, a write transaction (``BEGIN IMMEDIATE``) already excludes
+    every other writer."""
+    if session.get_bind().dialect.name == "postgresql":
+        key = int.from_bytes(hashlib.sha256(f"ttbi-owner:{owner}".encode()).digest()[:8], "big", signed=True)
+        session.execute(select(func.pg_advisory_xact_lock(key)))
 
 
 def progress(session: Session, job_ids: list[str]) -> dict[str, int]:

@@ -106,3 +106,27 @@ def test_a_history_over_the_memory_limit_is_refused(service, tmp_path_factory, d
     assert r.status_code == 422, r.text
     assert "analysis.time_steps" in r.json()["errors"][0]["msg"]
     assert peak_rss_mb(service.api.pid) - before < 50
+
+
+def test_the_per_token_cap_holds_under_40_simultaneous_posts(database_url, tmp_path_factory):
+    """No worker: every accepted job stays queued, so exactly the cap's number is active."""
+    capped = Service(database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"), TTBI_API_TOKENS="c" * 32,
+                     TTBI_MAX_ACTIVE_JOBS_PER_TOKEN="8")
+    headers = {"Authorization": f"Bearer {'c' * 32}"}
+    body = {"case": VERIFICATION, "speeds": {"start": 90, "stop": 90, "step": 1}}
+    try:
+        capped.start_api()
+        barrier = threading.Barrier(40)
+
+        def post(_):
+            with httpx.Client(base_url=capped.url, timeout=60, headers=headers) as client:
+                barrier.wait()
+                return client.post("/v1/jobs", json=body).status_code
+
+        with ThreadPoolExecutor(40) as pool:
+            codes = list(pool.map(post, range(40)))
+        assert sorted(codes) == [202] * 8 + [429] * 32, codes
+        listed = capped.client.get("/v1/jobs", params={"limit": 100}, headers=headers).json()
+        assert listed["count"] == 8 and {j["status"] for j in listed["data"]} == {"queued"}
+    finally:
+        capped.close()
