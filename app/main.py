@@ -85,6 +85,14 @@ def _store_busy(_request: Request, exc: DBAPIError | SQLAlchemyTimeoutError) -> 
                         headers={"Retry-After": "2"})
 
 
+def _out_of_range(request: Request, exc: ArithmeticError | RecursionError | UnicodeError) -> JSONResponse:
+    """Input that the parsers let through but arithmetic or encoding cannot take (a number beyond what a
+    computation or the store holds, structures nested too deep, text that is not Unicode): 422, not 500."""
+    log.warning("input out of range on %s %s: %s", request.method, request.url.path, type(exc).__name__)
+    return JSONResponse({"detail": f"The request has a value out of range ({type(exc).__name__}): check its "
+                                   f"numbers and text"}, status_code=422)
+
+
 def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
     errors = [{"loc": list(e["loc"]), "path": json_path(tuple(e["loc"])), "msg": e["msg"]} for e in exc.errors()]
     return _case_error(request, solver.CaseError(errors))
@@ -127,6 +135,8 @@ def create_app() -> FastAPI:
     app.add_exception_handler(solver.CaseError, _case_error)
     app.add_exception_handler(Refused, _refused)
     app.add_exception_handler(RequestValidationError, _validation_error)
+    for error in (ArithmeticError, RecursionError, UnicodeError):
+        app.add_exception_handler(error, _out_of_range)
     app.add_exception_handler(SQLAlchemyTimeoutError, _store_busy)
     app.add_exception_handler(DBAPIError, _store_busy)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)

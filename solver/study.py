@@ -173,8 +173,8 @@ def _variant(i: int, variation: Any, labels: list, base: dict | None, speeds: di
     for key in sorted(set(variation) - {"label", "set"}):
         errors.append(_error([*loc, key], "unknown field (use label and set)"))
     label, setters = variation.get("label"), variation.get("set", {})
-    if not isinstance(label, str) or not label.strip() or len(label) > 100:
-        errors.append(_error([*loc, "label"], "a label of 1 to 100 characters"))
+    if not isinstance(label, str) or not label.strip() or len(label) > 100 or not label.isprintable():
+        errors.append(_error([*loc, "label"], "a label of 1 to 100 printable characters"))
         label = f"variant {i}"
     elif labels.count(label) > 1:
         errors.append(_error([*loc, "label"], f"the label {label!r} names another variation too"))

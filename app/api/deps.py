@@ -19,6 +19,7 @@ from app.core.config import Settings, get_settings
 from app.core.db import session_scope
 from app.models import ErrorPublic, JobCreate
 from solver import Case, CaseError, parse_case
+from solver.case import json_path
 
 T = TypeVar("T")
 
@@ -76,15 +77,59 @@ def get_owner(request: Request, settings: SettingsDep) -> str | None:
 OwnerDep = Annotated[str | None, Depends(get_owner)]
 
 
+#: Deepest nesting of arrays and objects a body may have (a case needs 6).
+MAX_DEPTH = 32
+
+
+def _malformed(msg: str, loc: tuple = ()) -> CaseError:
+    return CaseError([{"loc": list(loc), "path": json_path(loc), "msg": msg}])
+
+
+def check_json(data: Any) -> None:
+    """Refuse (422, naming the place) what no store keeps: nesting deeper than :data:`MAX_DEPTH`, and text
+    with NUL characters or lone surrogates (in keys too)."""
+    stack = [(data, ())]
+    while stack:
+        value, loc = stack.pop()
+        if len(loc) > MAX_DEPTH:
+            raise _malformed(f"nested more than {MAX_DEPTH} levels deep", loc[:MAX_DEPTH])
+        if isinstance(value, dict):
+            for key, item in value.items():
+                _check_text(key, loc)
+                stack.append((item, (*loc, key)))
+        elif isinstance(value, list):
+            stack.extend((item, (*loc, i)) for i, item in enumerate(value))
+        elif isinstance(value, str):
+            _check_text(value, loc)
+
+
+def _check_text(text: str, loc: tuple) -> None:
+    if "\x00" in text:
+        raise _malformed("text with a NUL character (\\u0000)", loc)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise _malformed("text with a lone surrogate (\\ud800 to \\udfff without its pair): not Unicode text",
+                         loc) from None
+
+
 async def json_body(request: Request) -> Any:
-    """The request body as JSON; malformed JSON is a 422 with the place of the error."""
+    """The request body as JSON (``Content-Type: application/json``, else 415); malformed JSON is a 422 with
+    the place of the error, and so is what :func:`check_json` refuses."""
+    media_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if media_type != "application/json":
+        raise HTTPException(415, detail="The body must be JSON, sent with Content-Type: application/json")
     raw = await request.body()
     try:
-        return json.loads(raw)
+        data = json.loads(raw)
+    except RecursionError:
+        raise _malformed(f"malformed JSON: nested more than {MAX_DEPTH} levels deep") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         where = f" at line {exc.lineno} column {exc.colno}" if isinstance(exc, json.JSONDecodeError) else ""
         msg = exc.msg if isinstance(exc, json.JSONDecodeError) else "the body is not UTF-8 text"
-        raise CaseError([{"loc": [], "path": "$", "msg": f"malformed JSON: {msg}{where}"}]) from None
+        raise _malformed(f"malformed JSON: {msg}{where}") from None
+    check_json(data)
+    return data
 
 
 JsonBody = Annotated[Any, Depends(json_body)]
@@ -103,6 +148,7 @@ def job_request(body: JsonBody, _owner: OwnerDep) -> JobCreate:
 CaseRequest = Annotated[Case, Depends(case_request)]
 JobRequest = Annotated[JobCreate, Depends(job_request)]
 
+Offset = Annotated[int, Query(ge=0, le=1_000_000_000, description="Rows to skip")]
 Partial = Annotated[bool, Query(description="While the job runs (or after it failed or was cancelled): "
                                             "the speeds stored so far, instead of 409")]
 #: The error responses of the routes that read a job's results.

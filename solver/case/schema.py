@@ -167,6 +167,10 @@ class Bridge(Strict):
         return float(sum(self.spans))
 
 
+#: Names and labels: any text but control characters (NUL, line breaks, ...), which no store or figure keeps.
+NO_CONTROL_CHARACTERS = r"^[^\x00-\x1f\x7f]*$"
+
+
 class Mesh(Strict):
     element_length: float = positive("m", "Length l of every rail and bridge element")
 
@@ -180,13 +184,24 @@ class SpeedRange(Strict):
     def _ordered(self) -> SpeedRange:
         if self.stop < self.start:
             fail(("stop",), self.stop, "stop must not be below start")
-        if self.count > MAX_SPEEDS:
-            fail(("step",), self.step, f"the range gives {self.count} speeds; at most {MAX_SPEEDS} are allowed")
+        if self.start < MIN_SPEED:
+            fail(("start",), self.start, f"speeds start at {MIN_SPEED:g} m/s at least")
+        intervals = self._intervals()
+        if not intervals < MAX_SPEEDS:  # also inf: (stop - start) / step overflows
+            given = f"about {intervals + 1:.3g}" if math.isfinite(intervals) else "more than 1e308"
+            fail(("step",), self.step, f"the range gives {given} speeds; at most {MAX_SPEEDS} are allowed")
         return self
+
+    def _intervals(self) -> float:
+        """(stop − start) / step, inf when it overflows."""
+        try:
+            return (self.stop - self.start) / self.step
+        except OverflowError:
+            return math.inf
 
     @property
     def count(self) -> int:
-        return int(math.floor((self.stop - self.start) / self.step * (1 + 1e-12) + 1e-9)) + 1
+        return int(math.floor(self._intervals() * (1 + 1e-12) + 1e-9)) + 1
 
     def values(self) -> list[float]:
         """The speeds start, start + step, ..., stop (inclusive) [m/s]."""
@@ -194,6 +209,7 @@ class SpeedRange(Strict):
 
 
 MAX_SPEEDS = 10_000
+MIN_SPEED = 1e-3  # m/s: slower is a static problem (and speeds are kept to 10 decimals)
 
 
 class WilsonTheta(Strict):
@@ -350,7 +366,7 @@ class Case(Strict):
     its vehicles with :meth:`consist`.
     """
 
-    name: str = Field(min_length=1, max_length=200)
+    name: str = Field(min_length=1, max_length=200, pattern=NO_CONTROL_CHARACTERS)
     vehicle: Vehicle | None = Field(default=None, description="The vehicle a {n_vehicles, Ld} train repeats")
     train: AnyTrain | None = Field(default=None, exclude=True, description=(
         "The train (input only: a case given with train holds it as trains, a list of one); or give trains"))

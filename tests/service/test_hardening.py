@@ -4,6 +4,7 @@ not hang, sizes are refused before anything is built, the per-token cap is atomi
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -130,3 +131,51 @@ def test_the_per_token_cap_holds_under_40_simultaneous_posts(database_url, tmp_p
         assert listed["count"] == 8 and {j["status"] for j in listed["data"]} == {"queued"}
     finally:
         capped.close()
+
+
+def _nested(depth: int) -> object:
+    value: object = 1
+    for _ in range(depth):
+        value = [value]
+    return value
+
+
+@pytest.mark.parametrize("body, path", [
+    pytest.param("[" * 1000 + "]" * 1000, "$", id="json-nested-1000"),
+    pytest.param({"case": {**VERIFICATION, "name": "a\x00b"}}, "$.case.name", id="nul-in-name"),
+    pytest.param({"case": {**VERIFICATION, "analysis": {**VERIFICATION["analysis"],
+                                                        "speeds": {"start": 1, "stop": 1e308, "step": 1e-10}}}},
+                 "$.case.analysis.speeds.step", id="speeds-overflow"),
+    pytest.param({"case": {**VERIFICATION, "analysis": {**VERIFICATION["analysis"],
+                                                        "speeds": {"start": 1e-300, "stop": 2, "step": 1}}}},
+                 "$.case.analysis.speeds.start", id="speeds-tiny-start"),
+])
+def test_hostile_job_bodies_are_422_naming_the_field(service, body, path):
+    content = body if isinstance(body, str) else json.dumps(body)
+    r = service.client.post("/v1/jobs", content=content, headers={**AUTH, "Content-Type": "application/json"})
+    assert r.status_code == 422, r.text
+    paths = [e["path"] for e in r.json()["errors"]]
+    assert any(p.startswith(path) for p in paths), paths
+    assert all(len(e["msg"]) < 300 for e in r.json()["errors"]), "a message prints a huge number"
+
+
+def test_a_lone_surrogate_and_a_deep_set_in_a_study_are_422(service):
+    surrogate = '{"name": "s", "base_example": "lou2007-verification", "variations": [{"label": "\\ud800", "set": {}}]}'
+    r = service.client.post("/v1/studies", content=surrogate, headers={**AUTH, "Content-Type": "application/json"})
+    assert r.status_code == 422 and "surrogate" in r.text, r.text
+    deep = {"name": "s", "base_example": "lou2007-verification",
+            "variations": [{"label": "deep", "set": {"name": _nested(500)}}]}
+    r = service.client.post("/v1/studies", json=deep, headers=AUTH)
+    assert r.status_code == 422 and "levels deep" in r.text, r.text
+
+
+def test_an_offset_beyond_64_bits_is_422(service):
+    for path in ("/v1/jobs", "/v1/studies"):
+        r = service.client.get(path, params={"offset": 2 ** 63}, headers=AUTH)
+        assert r.status_code == 422, r.text
+
+
+def test_a_body_that_is_not_json_by_its_content_type_is_415(service):
+    r = service.client.post("/v1/jobs", content=json.dumps({"case": VERIFICATION}),
+                            headers={**AUTH, "Content-Type": "text/plain"})
+    assert r.status_code == 415, r.text

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Header, Query
 from fastapi.responses import JSONResponse
 
-from app.api.deps import JobRequest, JsonBody, OwnerDep, ReadDep, SettingsDep
+from app.api.deps import JobRequest, JsonBody, Offset, OwnerDep, ReadDep, SettingsDep
 from app.core.cache import canonical_hash
 from app.core.db import JobRow
 from app.models import ErrorPublic, JobPublic, JobsPublic
@@ -39,7 +39,7 @@ def create_job(request: JobRequest, body: JsonBody, settings: SettingsDep, owner
 
 @router.get("", response_model=JobsPublic)
 def list_jobs(read: ReadDep, owner: OwnerDep, limit: Annotated[int, Query(ge=1, le=100)] = 20,
-              offset: Annotated[int, Query(ge=0)] = 0) -> JobsPublic:
+              offset: Offset = 0) -> JobsPublic:
     """The caller's jobs, newest first."""
     return read(jobs.jobs_page, owner, limit, offset)
 

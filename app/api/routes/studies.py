@@ -9,7 +9,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Header, Query
 from fastapi.responses import JSONResponse, Response
 
-from app.api.deps import JsonBody, OwnerDep, Partial, ReadDep, SettingsDep
+from app.api.deps import JsonBody, Offset, OwnerDep, Partial, ReadDep, SettingsDep
 from app.models import ErrorPublic, ExampleStudiesPublic, StudiesPublic, StudyPublic
 from app.service import studies
 from app.service.figures import MEDIA
@@ -39,7 +39,7 @@ def create_study(body: JsonBody, settings: SettingsDep, owner: OwnerDep,
 
 @router.get("", response_model=StudiesPublic)
 def list_studies(read: ReadDep, owner: OwnerDep, limit: Annotated[int, Query(ge=1, le=100)] = 20,
-                 offset: Annotated[int, Query(ge=0)] = 0) -> StudiesPublic:
+                 offset: Offset = 0) -> StudiesPublic:
     """The caller's studies, newest first."""
     return read(studies.studies_page, owner, limit, offset)
 
