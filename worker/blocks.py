@@ -5,7 +5,9 @@ checks the job's status at the start and between speeds, stores every speed
 as it finishes (an upsert that also renews the lease), and marks itself done;
 the job succeeds once every speed is stored.  A solve that raises fails the
 job at once with the reason; errors of the store propagate, so the lease runs
-out and the reaper sends the block again (a bounded number of times).
+out and the reaper sends the block again (a bounded number of times).  A store transaction that fails on its
+connection (a PostgreSQL restart, connections terminated) is tried again on a fresh one for a while
+(:func:`app.core.db.transact`), so a blip delays the block by about its length.
 
 Models come from the process's model cache (:func:`app.core.cache.model_of`).
 """
@@ -20,7 +22,7 @@ from collections.abc import Callable
 import solver
 from app.core import cache, store
 from app.core.config import Settings
-from app.core.db import CaseRow, session_scope
+from app.core.db import CaseRow, transact
 from solver.case import train_cases
 
 log = logging.getLogger(__name__)
@@ -29,11 +31,8 @@ log = logging.getLogger(__name__)
 def model_for(settings: Settings, case_id: str, train: int) -> solver.Model:
     """The speed-independent model of a stored case; of a case with several trains, the model of its
     ``train``-th one (:func:`solver.case.train_cases`)."""
-    def document() -> dict:
-        with session_scope(settings) as session:
-            return session.get(CaseRow, case_id).document
-
-    case = cache.stored_case(case_id, document)
+    case = cache.stored_case(case_id, lambda: transact(settings, lambda s: s.get(CaseRow, case_id).document,
+                                                       write=False))
     return cache.model_of(train_cases(case)[train][1])
 
 
@@ -50,8 +49,7 @@ def run_block(settings: Settings, block_id: int, task_id: str,
     ``stop_errors`` are exceptions that mean the block ran out of time (Celery's
     soft time limit): the job fails with that reason.
     """
-    with session_scope(settings, write=True) as session:
-        claim = store.claim_block(session, block_id, task_id, owner_name(), settings)
+    claim = transact(settings, store.claim_block, block_id, task_id, owner_name(), settings)
     if isinstance(claim, str):
         log.info("block %s not run: %s", block_id, claim)
         return f"skipped: {claim}"
@@ -63,14 +61,11 @@ def run_block(settings: Settings, block_id: int, task_id: str,
             reason = f"the solver failed at {speed:g} m/s: {type(exc).__name__}: {exc}"
             if isinstance(exc, stop_errors):
                 reason = f"{label} exceeded the time limit of {settings.task_time_limit:g} s at {speed:g} m/s"
-            with session_scope(settings, write=True) as session:
-                store.fail_block(session, claim, task_id, reason)
+            transact(settings, store.fail_block, claim, task_id, reason)
             log.warning("%s failed: %s", label, reason)
             return "failed"
-        with session_scope(settings, write=True) as session:
-            if not store.record_speed(session, claim, task_id, speed_index, speed, result):
-                log.info("%s stopped: the job is no longer active or the lease was lost", label)
-                return "stopped"
-    with session_scope(settings, write=True) as session:
-        store.finish_block(session, claim, task_id)
+        if not transact(settings, store.record_speed, claim, task_id, speed_index, speed, result):
+            log.info("%s stopped: the job is no longer active or the lease was lost", label)
+            return "stopped"
+    transact(settings, store.finish_block, claim, task_id)
     return "done"

@@ -58,6 +58,8 @@ class Settings(BaseSettings):
     max_attempts: int = Field(3, ge=1, description="Starts of a block before its job fails")
     task_time_limit: float = Field(1800.0, gt=0, description="Hard time limit of one block [s]")
     visibility_timeout: float = Field(3600.0, gt=0, description="Redis redelivers an unacknowledged task after [s]")
+    db_retry_seconds: float = Field(60.0, ge=0, description="A worker's store transaction that fails on its "
+                                                             "connection is tried again on a fresh one this long")
     sqlite_busy_timeout_ms: int = Field(30_000, ge=0)
 
     @field_validator("api_tokens")

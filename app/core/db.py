@@ -14,11 +14,14 @@ per process: a forked worker child drops the engine it inherited
 from __future__ import annotations
 
 import contextlib
+import logging
 import threading
+import time
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import TypeVar
 
 from sqlalchemy import (
     JSON,
@@ -35,11 +38,14 @@ from sqlalchemy import (
     event,
 )
 from sqlalchemy.engine import Engine, make_url
-from sqlalchemy.exc import DBAPIError, OperationalError
+from sqlalchemy.exc import DBAPIError, InterfaceError, OperationalError
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
 from sqlalchemy.pool import NullPool
 
 from app.core.config import Settings
+
+log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED = "queued", "running", "succeeded", "failed", "cancelled"
 ACTIVE = (QUEUED, RUNNING)
@@ -271,6 +277,34 @@ def session_scope(settings: Settings, write: bool = False) -> Iterator[Session]:
     maker = _makers[settings.database_url.get_secret_value()][1 if write else 0]
     with maker() as session, session.begin():
         yield session
+
+
+def connection_lost(exc: BaseException) -> bool:
+    """A transaction failed because of its connection (dropped, server restarting, SQLite busy): worth another
+    try on a fresh connection."""
+    return isinstance(exc, (OperationalError, InterfaceError)) or (
+        isinstance(exc, DBAPIError) and exc.connection_invalidated)
+
+
+def transact(settings: Settings, work: Callable[..., T], *args, write: bool = True) -> T:
+    """``work(session, *args)`` in a short transaction, tried again on a fresh connection, after a short wait
+    (0.1 s doubling to 2 s), while it fails on its connection (:func:`connection_lost`) and
+    ``db_retry_seconds`` have not passed: a database blip of a few seconds delays the work that long
+    and no longer.  ``work`` must be safe to run again (the store's operations are: upserts, and updates
+    guarded by the state they expect)."""
+    deadline = time.monotonic() + settings.db_retry_seconds
+    wait = 0.1
+    while True:
+        try:
+            with session_scope(settings, write=write) as session:
+                return work(session, *args)
+        except DBAPIError as exc:
+            if not connection_lost(exc) or time.monotonic() + wait > deadline:
+                raise
+            log.warning("store transaction failed on its connection (%s): trying again in %.1f s",
+                        type(exc.orig).__name__, wait)
+            time.sleep(wait)
+            wait = min(2 * wait, 2.0)
 
 
 def create_schema(settings: Settings) -> None:

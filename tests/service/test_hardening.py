@@ -5,14 +5,28 @@ not hang, sizes are refused before anything is built, the per-token cap is atomi
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import httpx
 import pytest
 
-from .support import SHARED_REDIS, VERIFICATION, Service
+from .support import (
+    EX1_SLOW,
+    PG_ADMIN,
+    SHARED_REDIS,
+    SLOW_SPEEDS,
+    VERIFICATION,
+    Service,
+    stored_speed_rows,
+    wait_for,
+)
+
+TERMINAL = ("succeeded", "failed", "cancelled")
 
 TOKEN = "t" * 32
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -179,3 +193,47 @@ def test_a_body_that_is_not_json_by_its_content_type_is_415(service):
     r = service.client.post("/v1/jobs", content=json.dumps({"case": VERIFICATION}),
                             headers={**AUTH, "Content-Type": "text/plain"})
     assert r.status_code == 415, r.text
+
+
+def _terminate_connections(database_url: str) -> int:
+    """pg_terminate_backend on every connection to the service's database (the API's and the worker's)."""
+    import psycopg
+    name = database_url.rsplit("/", 1)[1]
+    with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
+        return len(conn.execute("SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE datname = %s "
+                                "AND pid <> pg_backend_pid()", (name,)).fetchall())
+
+
+def test_a_postgresql_blip_delays_a_job_by_seconds_not_minutes(service, database_url):
+    if not database_url.startswith("postgresql"):
+        pytest.skip("a PostgreSQL blip")
+    job = service.post_job({"case": EX1_SLOW, "speeds": SLOW_SPEEDS}, headers=AUTH)
+    wait_for(lambda: service.job(job["id"], AUTH)["progress"]["done"] >= 2, 120, "the job to start")
+    for _ in range(2):  # two drops, each a flap of ~2 s: connections killed again as soon as they are back
+        for _ in range(8):
+            _terminate_connections(database_url)
+            time.sleep(0.25)
+        time.sleep(1.0)
+    last_drop = time.monotonic()
+    done = wait_for(lambda: (j := _job_or_none(service, job["id"])) and j["status"] in TERMINAL and j, 60,
+                    "the job to finish after the drops")
+    assert done["status"] == "succeeded", done
+    assert time.monotonic() - last_drop < 20, "the job waited long after the database was back"
+    rows = stored_speed_rows(database_url, job["id"])
+    assert sorted(k for k, _ in rows) == list(range(16))
+
+
+def _job_or_none(service: Service, job_id: str) -> dict | None:
+    """The job, or None while the API's own connections recover."""
+    r = service.client.get(f"/v1/jobs/{job_id}", headers=AUTH)
+    return r.json() if r.status_code == 200 else None
+
+
+def test_schemathesis_finds_no_server_error(service):
+    """Property-based requests from the OpenAPI schema (a few examples per operation): never a 5xx."""
+    cli = Path(sys.executable).with_name("schemathesis")
+    run = subprocess.run([str(cli), "run", f"{service.url}/openapi.json", "--checks", "not_a_server_error",
+                          "--max-examples", "3", "--seed", "10", "--phases", "examples,fuzzing",
+                          "--header", f"Authorization: Bearer {TOKEN}", "--request-timeout", "30"],
+                         capture_output=True, text=True, timeout=150, cwd=service.logs)
+    assert run.returncode == 0, run.stdout[-4000:]
