@@ -6,12 +6,16 @@ import logging
 from contextlib import asynccontextmanager
 
 import anyio
+import swagger_ui_bundle
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.openapi.utils import get_openapi
-from fastapi.responses import JSONResponse
+from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import DBAPIError
 from sqlalchemy.exc import TimeoutError as SQLAlchemyTimeoutError
+from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 import solver
 from app.api.main import api_router
@@ -23,6 +27,8 @@ from app.service.reaper import Reaper
 from solver.case import json_path
 
 log = logging.getLogger("ttbi.api")
+#: Where Swagger UI's own files are served (from the swagger-ui-bundle package).
+DOCS = "/docs/assets"
 
 
 class BodyLimit:
@@ -62,6 +68,31 @@ class BodyLimit:
     async def _refuse(self, send):
         response = JSONResponse({"detail": f"Request body too large: at most {self.limit} bytes"}, status_code=413)
         await response({"type": "http"}, None, send)
+
+
+#: On every response that does not set its own (the dashboard does): no sniffing, no framing, no referrer.
+SECURITY_HEADERS = ((b"x-content-type-options", b"nosniff"), (b"x-frame-options", b"DENY"),
+                    (b"referrer-policy", b"no-referrer"), (b"content-security-policy", b"frame-ancestors 'none'"))
+
+
+class SecurityHeaders:
+    """ASGI middleware: :data:`SECURITY_HEADERS` on every HTTP response (JSON, CSV, PNG, SVG, the docs)."""
+
+    def __init__(self, app):
+        self.app = app
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+
+        async def with_headers(message):
+            if message["type"] == "http.response.start":
+                present = {name.lower() for name, _ in message.get("headers", [])}
+                message["headers"] = [*message.get("headers", []),
+                                      *((n, v) for n, v in SECURITY_HEADERS if n not in present)]
+            await send(message)
+
+        await self.app(scope, receive, with_headers)
 
 
 def _case_error(_request: Request, exc: solver.CaseError) -> JSONResponse:
@@ -107,8 +138,19 @@ def _openapi(app: FastAPI) -> dict:
             model_schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
             components.update(model_schema.pop("$defs", {}))
             components[model.__name__] = model_schema
+        schema["components"]["securitySchemes"] = {"bearer": {
+            "type": "http", "scheme": "bearer",
+            "description": "A token of TTBI_API_TOKENS (no token when the API is open)"}}
+        schema["security"] = [{"bearer": []}, {}]
         app.openapi_schema = schema
     return app.openapi_schema
+
+
+def _docs() -> HTMLResponse:
+    """Swagger UI with its assets served from the app (under :data:`DOCS`): it works offline."""
+    return get_swagger_ui_html(openapi_url="/openapi.json", title="ttbi API",
+                               swagger_js_url=f"{DOCS}/swagger-ui-bundle.js", swagger_css_url=f"{DOCS}/swagger-ui.css",
+                               swagger_favicon_url=f"{DOCS}/favicon-32x32.png")
 
 
 @asynccontextmanager
@@ -130,7 +172,9 @@ def create_app() -> FastAPI:
     app = FastAPI(title="Train–track–bridge dynamics service", version="1",
                   description="Speed sweeps of the train–track–bridge solver (Lou, Yu & Zeng 2007) on workers; "
                               "results as JSON, CSV and plots. SI units throughout.",
-                  lifespan=lifespan)
+                  lifespan=lifespan, docs_url=None, redoc_url=None)
+    app.mount(DOCS, StaticFiles(directory=swagger_ui_bundle.swagger_ui_path), name="docs-assets")
+    app.add_api_route("/docs", _docs, include_in_schema=False)
     app.include_router(api_router)
     app.add_exception_handler(solver.CaseError, _case_error)
     app.add_exception_handler(Refused, _refused)
@@ -140,6 +184,8 @@ def create_app() -> FastAPI:
     app.add_exception_handler(SQLAlchemyTimeoutError, _store_busy)
     app.add_exception_handler(DBAPIError, _store_busy)
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
+    app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.hosts)
+    app.add_middleware(SecurityHeaders)
     app.openapi = lambda: _openapi(app)
     return app
 

@@ -21,7 +21,8 @@ MIN_TOKEN_LENGTH = 16
 
 
 class Settings(BaseSettings):
-    model_config = SettingsConfigDict(env_prefix="TTBI_", env_file=".env", extra="ignore")
+    # hide_input_in_errors: an error must never print a token (or a connection string) it was given
+    model_config = SettingsConfigDict(env_prefix="TTBI_", env_file=".env", extra="ignore", hide_input_in_errors=True)
 
     # where things are
     database_url: SecretStr = Field(SecretStr("sqlite:///var/ttbi.sqlite3"),
@@ -41,6 +42,10 @@ class Settings(BaseSettings):
     # access control
     api_tokens: SecretStr | None = Field(None, description="Comma-separated bearer tokens; unset: the API is open")
     max_active_jobs_per_token: int = Field(8, ge=1, description="Queued or running jobs one token may have")
+
+    allowed_hosts: str = Field("*", description="Comma-separated host names the API answers to (the Host header; "
+                                                "*: any). Set it when the API is reachable from browsers: it stops "
+                                                "DNS rebinding")
 
     # limits
     max_body_bytes: int = Field(1_000_000, ge=1_000, description="Largest request body [bytes]")
@@ -64,13 +69,16 @@ class Settings(BaseSettings):
 
     @field_validator("api_tokens")
     @classmethod
-    def _tokens_long_enough(cls, value: SecretStr | None) -> SecretStr | None:
-        if value is None or not value.get_secret_value().strip():
-            return None
-        short = [t for t in _split(value.get_secret_value()) if len(t) < MIN_TOKEN_LENGTH]
+    def _blank_is_open(cls, value: SecretStr | None) -> SecretStr | None:
+        return None if value is None or not value.get_secret_value().strip() else value
+
+    @model_validator(mode="after")
+    def _tokens_long_enough(self) -> Settings:
+        """Checked on the whole settings, whose errors show the tokens masked (a field's error would print them)."""
+        short = [t for t in self.tokens if len(t) < MIN_TOKEN_LENGTH]
         if short:
             raise ValueError(f"{len(short)} API token(s) shorter than {MIN_TOKEN_LENGTH} characters")
-        return value
+        return self
 
     @model_validator(mode="after")
     def _timeouts_ordered(self) -> Settings:
@@ -83,6 +91,11 @@ class Settings(BaseSettings):
     def tokens(self) -> list[str]:
         """The configured bearer tokens ([] when the API is open)."""
         return _split(self.api_tokens.get_secret_value()) if self.api_tokens else []
+
+    @property
+    def hosts(self) -> list[str]:
+        """The allowed Host names (``["*"]``: any)."""
+        return _split(self.allowed_hosts) or ["*"]
 
     @property
     def soft_time_limit(self) -> float:

@@ -5,6 +5,7 @@ not hang, sizes are refused before anything is built, the per-token cap is atomi
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import threading
@@ -18,6 +19,7 @@ import pytest
 from .support import (
     EX1_SLOW,
     PG_ADMIN,
+    ROOT,
     SHARED_REDIS,
     SLOW_SPEEDS,
     VERIFICATION,
@@ -82,7 +84,8 @@ def peak_rss_mb(pid: int) -> float:
 
 
 FINE_MESH = {**VERIFICATION, "name": "fine mesh", "mesh": {"element_length": 0.032}}
-MANY_STEPS = {**VERIFICATION, "name": "a million steps", "analysis": {**VERIFICATION["analysis"], "time_steps": 1_000_000}}
+MANY_STEPS = {**VERIFICATION, "name": "a million steps",
+              "analysis": {**VERIFICATION["analysis"], "time_steps": 1_000_000}}
 
 
 def test_a_fine_mesh_is_refused_from_the_case_alone_before_anything_is_built(service):
@@ -237,3 +240,53 @@ def test_schemathesis_finds_no_server_error(service):
                           "--header", f"Authorization: Bearer {TOKEN}", "--request-timeout", "30"],
                          capture_output=True, text=True, timeout=150, cwd=service.logs)
     assert run.returncode == 0, run.stdout[-4000:]
+
+
+def test_security_headers_on_json_and_svg_and_docs_offline_with_the_bearer_scheme(service):
+    job = service.post_job({"case": VERIFICATION, "speeds": {"start": 90, "stop": 91, "step": 1}}, headers=AUTH)
+    service.wait_job(job["id"], 120, headers=AUTH)
+    for path in (f"/v1/jobs/{job['id']}", f"/v1/jobs/{job['id']}/plots/bridge_mid-displacement-dmf.svg"):
+        r = service.client.get(path, headers=AUTH)
+        assert r.status_code == 200, r.text
+        assert r.headers["x-content-type-options"] == "nosniff" and r.headers["x-frame-options"] == "DENY"
+        assert r.headers["referrer-policy"] == "no-referrer"
+        assert "frame-ancestors" in r.headers["content-security-policy"]
+    docs = service.client.get("/docs")
+    assert docs.status_code == 200 and "https://" not in docs.text and "http://" not in docs.text
+    for asset in ("swagger-ui-bundle.js", "swagger-ui.css"):
+        assert service.client.get(f"/docs/assets/{asset}").status_code == 200
+    schema = service.client.get("/openapi.json").json()
+    assert schema["components"]["securitySchemes"]["bearer"]["scheme"] == "bearer"
+
+
+def test_allowed_hosts_and_a_sqlite_lock_past_the_busy_timeout(database_url, tmp_path_factory):
+    strict = Service(database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"),
+                     TTBI_ALLOWED_HOSTS="127.0.0.1,localhost", TTBI_SQLITE_BUSY_TIMEOUT_MS="300")
+    try:
+        strict.start_api()
+        assert strict.client.get("/health", headers={"Host": "rebound.example"}).status_code == 400
+        assert strict.client.get("/health").status_code == 200
+        if database_url.startswith("sqlite"):
+            import sqlite3
+            holder = sqlite3.connect(database_url.removeprefix("sqlite:///"), isolation_level=None)
+            holder.execute("BEGIN IMMEDIATE")
+            try:
+                r = strict.client.post("/v1/cases", json=VERIFICATION)
+            finally:
+                holder.execute("ROLLBACK")
+                holder.close()
+            assert r.status_code == 503 and r.headers["retry-after"].isdigit(), r.text
+            assert strict.client.post("/v1/cases", json=VERIFICATION).status_code == 201
+    finally:
+        strict.close()
+
+
+def test_a_short_token_stops_the_api_without_printing_any_token(tmp_path):
+    short, good = "tiny-token", "g" * 40
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "TTBI_API_TOKENS": f"{good},{short}",
+           "TTBI_DATABASE_URL": f"sqlite:///{tmp_path / 'db.sqlite3'}"}
+    run = subprocess.run([sys.executable, "-m", "ttbi", "api", "--port", "1"], env=env, capture_output=True,
+                         text=True, timeout=60, cwd=ROOT)
+    assert run.returncode != 0
+    out = run.stdout + run.stderr
+    assert "shorter than 16 characters" in out and short not in out and good not in out, out[-2000:]
