@@ -51,6 +51,7 @@ def job_public(job: JobRow, done: int) -> JobPublic:
                      speeds=job.speeds, size=job.size, created_at=job.created_at, started_at=job.started_at,
                      finished_at=job.finished_at, error=job.error,
                      links={"self": base, "results": f"{base}/results", "csv": f"{base}/results.csv",
+                            "xlsx": f"{base}/results.xlsx", "report": f"{base}/report.pdf",
                             "case": f"/v1/cases/{job.case_id}"})
 
 
@@ -66,6 +67,12 @@ def case_or_404(session: Session, case_id: str, owner: str | None) -> CaseRow:
     if row is None:
         raise Refused(404, "Case not found")
     return row
+
+
+def store_case(settings: Settings, case: solver.Case, owner: str | None) -> CaseRow:
+    """``POST /v1/cases``: store a parsed case for the owner's jobs (``case_id``) and studies (``base_case_id``)."""
+    with session_scope(settings, write=True) as session:
+        return store.add_case(session, case.model_dump(mode="json"), owner)
 
 
 @dataclass(frozen=True)
