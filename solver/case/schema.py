@@ -436,6 +436,8 @@ def _declare_editor_schema(schema: dict) -> None:
     """What the before-validators accept, declared in the JSON Schema: ``$schema`` and the HSLM-A family."""
     schema["properties"] = {"$schema": {"type": "string", "description": (
         "Where an editor finds this JSON Schema (for completion and checks); ignored by ttbi")}} | schema["properties"]
+    if "train" not in schema["properties"]:  # the schema of the serialised case, which never holds train
+        return
     schema["properties"]["train"]["anyOf"].append({
         "type": "object", "properties": {"library": {"const": "HSLM-A", "description": "The ten HSLM-A1 … A10"}},
         "required": ["library"], "additionalProperties": False})

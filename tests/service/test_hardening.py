@@ -45,10 +45,9 @@ def service(database_url, tmp_path_factory):
         svc.close()
 
 
-def _get(url: str, path: str) -> tuple[int, float]:
+def _get(client: httpx.Client, path: str) -> tuple[int, float]:
     start = time.monotonic()
-    with httpx.Client(base_url=url, timeout=60, headers=AUTH) as client:
-        status = client.get(path).status_code
+    status = client.get(path).status_code
     return status, time.monotonic() - start
 
 
@@ -56,20 +55,22 @@ def test_200_concurrent_status_reads_all_answer_and_health_meanwhile(service):
     job = service.post_job({"case": VERIFICATION, "speeds": {"start": 90, "stop": 91, "step": 1}}, headers=AUTH)
     health: list[tuple[int, float]] = []
     stop = threading.Event()
+    client = httpx.Client(base_url=service.url, timeout=60, headers=AUTH, limits=httpx.Limits(max_connections=201))
 
     def poll_health():
         while not stop.is_set():
-            health.append(_get(service.url, "/health"))
+            health.append(_get(client, "/health"))
             time.sleep(0.2)
 
     poller = threading.Thread(target=poll_health)
     poller.start()
     try:
         with ThreadPoolExecutor(200) as pool:
-            answers = list(pool.map(lambda _: _get(service.url, f"/v1/jobs/{job['id']}"), range(200)))
+            answers = list(pool.map(lambda _: _get(client, f"/v1/jobs/{job['id']}"), range(200)))
     finally:
         stop.set()
         poller.join()
+        client.close()
     times = sorted(t for _, t in answers)
     print(f"200 reads: slowest {times[-1]:.1f} s, median {times[100]:.1f} s; health {health}")
     assert [s for s, _ in answers] == [200] * 200
