@@ -291,3 +291,20 @@ def test_a_short_token_stops_the_api_without_printing_any_token(tmp_path):
     assert run.returncode != 0
     out = run.stdout + run.stderr
     assert "shorter than 16 characters" in out and short not in out and good not in out, out[-2000:]
+
+
+def test_a_block_past_its_soft_time_limit_fails_its_job_with_the_reason(database_url, tmp_path_factory):
+    """TTBI_TASK_TIME_LIMIT 4 s: Celery's soft limit (3.8 s) interrupts a block of 16 slow speeds."""
+    limited = Service(database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"),
+                      TTBI_TASK_TIME_LIMIT="4", TTBI_VISIBILITY_TIMEOUT="30", TTBI_BLOCK_SIZE="16")
+    slow = {**EX1_SLOW, "analysis": {**EX1_SLOW["analysis"], "time_steps": 20000}}
+    try:
+        limited.start_api()
+        limited.start_worker("w1")
+        job = limited.post_job({"case": slow, "speeds": SLOW_SPEEDS})
+        done = limited.wait_job(job["id"], 120)
+        assert done["status"] == "failed", done
+        assert "exceeded the time limit of 4 s" in done["error"], done["error"]
+        assert done["progress"]["done"] < 16
+    finally:
+        limited.close()
