@@ -16,6 +16,7 @@ from collections.abc import Callable
 from sqlalchemy.orm import Session
 
 import solver
+from app import display
 from app.core import cache, store
 from app.core.db import SUCCEEDED, CaseRow, JobRow
 from app.service import figures
@@ -142,13 +143,30 @@ def job_report(session: Session, job_id: str, owner: str | None, partial: bool) 
     return _reports.get(job.id, render) if job.status == SUCCEEDED else render()
 
 
-def job_plot(session: Session, job_id: str, owner: str | None, name: str, fmt: str, partial: bool) -> bytes:
-    """The figure ``name`` of the job's results (:func:`solver.post.plots.figure_names`)."""
-    doc = document(session, job_id, owner, partial)
+CONTACT_PLOT = "contact-force-peak"
+
+
+def _plot_entry(base: str, name: str) -> dict:
+    monitor, quantity, kind = (None, "contact", "peak") if name == CONTACT_PLOT else name.rsplit("-", 2)
+    return {"name": name, "monitor": monitor, "quantity": quantity, "kind": kind,
+            "png": f"{base}/{name}.png", "svg": f"{base}/{name}.svg"}
+
+
+def job_plots(session: Session, job_id: str, owner: str | None, partial: bool) -> dict:
+    """The plots of the job's results (:func:`solver.post.plots.figure_names`, in that order), each with its
+    monitor, quantity and kind (``dmf`` or ``peak``) and where to get it."""
+    names = plots.figure_names(document(session, job_id, owner, partial))
+    return {"data": [_plot_entry(f"/v1/jobs/{job_id}/plots", name) for name in names], "count": len(names)}
+
+
+def job_plot(session: Session, job_id: str, owner: str | None, name: str, fmt: str, partial: bool,
+             units: display.Units = "si") -> bytes:
+    """The figure ``name`` of the job's results (:func:`solver.post.plots.figure_names`) in ``units``."""
+    doc = display.in_units(document(session, job_id, owner, partial), units)
     names = plots.figure_names(doc)
     if name not in names:
         raise Refused(404, f"Plot not found; this job has: {', '.join(names)}")
-    return figures.render(lambda: plots.draw_figure(doc, name), fmt)
+    return figures.render(lambda: plots.draw_figure(doc, name), fmt, units)
 
 
 def labels_of(documents: list[dict], job_ids: list[str]) -> list[str]:
@@ -158,14 +176,15 @@ def labels_of(documents: list[dict], job_ids: list[str]) -> list[str]:
 
 
 def compare_plot(session: Session, owner: str | None, job_ids: list[str], monitor: str, quantity: str, stat: str,
-                 fmt: str) -> bytes:
+                 fmt: str, units: display.Units = "si") -> bytes:
     """``monitor``'s ``quantity.stat`` against speed for the jobs that have it (the speeds stored so far of
     unfinished jobs), the legend naming each case; a CaseError when none has it."""
-    documents = [document(session, j, owner, partial=True) for j in job_ids]
+    documents = [display.in_units(document(session, j, owner, partial=True), units) for j in job_ids]
     blocks = [d["monitors"].get(monitor, {}).get(quantity) for d in documents]
     kept = [(d, j) for d, j, block in zip(documents, job_ids, blocks) if isinstance(block, dict) and stat in block]
     if not kept:
         raise solver.CaseError([{"loc": ["query", "monitor"], "path": "$.query.monitor",
                                  "msg": f"none of these jobs has {quantity}.{stat} at a monitor {monitor!r}"}])
     docs, ids = [d for d, _ in kept], [j for _, j in kept]
-    return figures.render(lambda: plots.plot_compare(docs, monitor, quantity, stat, labels=labels_of(docs, ids)), fmt)
+    return figures.render(lambda: plots.plot_compare(docs, monitor, quantity, stat, labels=labels_of(docs, ids)),
+                          fmt, units)

@@ -14,6 +14,7 @@ from sqlalchemy.orm import Session
 
 import solver
 import solver.study
+from app import display
 from app.core import cache, store
 from app.core.config import Settings
 from app.core.db import (
@@ -198,11 +199,15 @@ def comparison(session: Session, study_id: str, owner: str | None, partial: bool
                         for spec in solver.study.figure_specs(docs)]}
 
 
-def overlay_plot(session: Session, study_id: str, owner: str | None, name: str, fmt: str, partial: bool) -> bytes:
-    """The overlay ``name`` (:func:`solver.study.draw_overlay`), one line per variant, the legend naming each."""
+def overlay_plot(session: Session, study_id: str, owner: str | None, name: str, fmt: str, partial: bool,
+                 units: display.Units = "si") -> bytes:
+    """The overlay ``name`` (:func:`solver.study.draw_overlay`), one line per variant, the legend naming each,
+    in ``units``."""
     _, pairs, docs = _documents(session, study_id, owner, partial)
+    shown = [display.in_units(d, units) for d in docs]
     try:
-        return figures.render(lambda: solver.study.draw_overlay(docs, [link.label for link, _ in pairs], name), fmt)
+        return figures.render(lambda: solver.study.draw_overlay(shown, [link.label for link, _ in pairs], name),
+                              fmt, units)
     except KeyError:
         names = ", ".join(s["name"] for s in solver.study.figure_specs(docs))
         raise Refused(404, f"Plot not found; this study has, e.g.: {names}") from None

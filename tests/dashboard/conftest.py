@@ -17,7 +17,6 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from service.support import SHARED_REDIS, Service
 
 from .support import CHROMIUM, CHROMIUM_ARGS, TOKEN, VIEWPORT

@@ -9,7 +9,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
-from app.api.deps import RESULT_ERRORS, OwnerDep, ReadDep
+from app.api.deps import RESULT_ERRORS, OwnerDep, ReadDep, UnitsQuery
 from app.service import results
 from app.service.figures import MEDIA
 
@@ -25,9 +25,10 @@ Stat = Literal["max", "min", "max_abs", "dmf", "dmf_min"]
 def compare_plot(fmt: Literal["png", "svg"], read: ReadDep, owner: OwnerDep,
                  job: Annotated[list[str], Query(min_length=1, max_length=20, description="Job ids, in legend order")],
                  monitor: Annotated[str, Query(min_length=1, max_length=80)],
-                 quantity: Quantity, stat: Stat) -> Response:
+                 quantity: Quantity, stat: Stat, units: UnitsQuery = "si") -> Response:
     """The jobs that have ``monitor``'s ``quantity.stat``, against speed (the speeds stored so far of
     unfinished jobs)."""
     filename = f"compare-{monitor}-{quantity}-{stat}.{fmt}"
-    return Response(read(results.compare_plot, owner, job, monitor, quantity, stat, fmt), media_type=MEDIA[fmt],
+    body = read(results.compare_plot, owner, job, monitor, quantity, stat, fmt, units)
+    return Response(body, media_type=MEDIA[fmt],
                     headers={"Content-Disposition": f'attachment; filename="{filename}"'})

@@ -9,7 +9,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Header, Query
 from fastapi.responses import JSONResponse, Response
 
-from app.api.deps import JsonBody, Offset, OwnerDep, Partial, ReadDep, SettingsDep
+from app.api.deps import JsonBody, Offset, OwnerDep, Partial, ReadDep, SettingsDep, UnitsQuery
 from app.models import ErrorPublic, ExampleStudiesPublic, StudiesPublic, StudyPublic
 from app.service import studies
 from app.service.figures import MEDIA
@@ -66,9 +66,9 @@ def read_comparison(study_id: str, read: ReadDep, owner: OwnerDep, partial: Part
             responses={404: {"model": ErrorPublic}, 409: {"model": ErrorPublic},
                        200: {"content": {"image/png": {}, "image/svg+xml": {}}}})
 def read_overlay(study_id: str, name: str, fmt: Literal["png", "svg"], read: ReadDep, owner: OwnerDep,
-                 partial: Partial = False) -> Response:
+                 partial: Partial = False, units: UnitsQuery = "si") -> Response:
     """``<monitor>-<quantity>-<stat>`` against speed, one line per variant, the legend naming each
     (stat: dmf, dmf_min, max, min or max_abs)."""
-    body = read(studies.overlay_plot, study_id, owner, name, fmt, partial)
+    body = read(studies.overlay_plot, study_id, owner, name, fmt, partial, units)
     return Response(body, media_type=MEDIA[fmt],
                     headers={"Content-Disposition": f'inline; filename="study-{study_id[:8]}-{name}.{fmt}"'})
