@@ -21,7 +21,8 @@ MIN_TOKEN_LENGTH = 16
 
 
 class Settings(BaseSettings):
-    model_config = SettingsConfigDict(env_prefix="TTBI_", env_file=".env", extra="ignore")
+    # hide_input_in_errors: an error must never print a token (or a connection string) it was given
+    model_config = SettingsConfigDict(env_prefix="TTBI_", env_file=".env", extra="ignore", hide_input_in_errors=True)
 
     # where things are
     database_url: SecretStr = Field(SecretStr("sqlite:///var/ttbi.sqlite3"),
@@ -30,6 +31,11 @@ class Settings(BaseSettings):
     queue: str = Field("ttbi", min_length=1, description="Celery queue of the block tasks")
     api_host: str = Field("127.0.0.1", description="Address the API binds to")
     api_port: int = Field(8000, ge=1, le=65535)
+    api_threads: int = Field(40, ge=1, description="Threads of the API process that run the routes")
+    db_pool_size: int = Field(10, ge=1, description="Database connections kept open per process; the API may "
+                                                    "open more, up to TTBI_API_THREADS in all")
+    db_pool_timeout: float = Field(10.0, gt=0, description="Seconds a request waits for a database connection "
+                                                            "before it gets 503")
     worker_concurrency: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1,
                                     description="Prefork pool processes per worker")
 
@@ -37,9 +43,16 @@ class Settings(BaseSettings):
     api_tokens: SecretStr | None = Field(None, description="Comma-separated bearer tokens; unset: the API is open")
     max_active_jobs_per_token: int = Field(8, ge=1, description="Queued or running jobs one token may have")
 
+    allowed_hosts: str = Field("*", description="Comma-separated host names the API answers to (the Host header; "
+                                                "*: any). Set it when the API is reachable from browsers: it stops "
+                                                "DNS rebinding")
+
     # limits
     max_body_bytes: int = Field(1_000_000, ge=1_000, description="Largest request body [bytes]")
     max_job_size: float = Field(2e10, gt=0, description="Largest DOF × time steps × speeds of a job")
+    max_memory_bytes: float = Field(1e9, gt=0, description="Largest memory one piece of work may need: a case's "
+                                                            "static reference, or one speed (solved by a worker, "
+                                                            "or a time history by the API) [bytes]")
     block_size: int = Field(8, ge=1, description="Speeds per block (one task)")
 
     # recovery
@@ -50,17 +63,22 @@ class Settings(BaseSettings):
     max_attempts: int = Field(3, ge=1, description="Starts of a block before its job fails")
     task_time_limit: float = Field(1800.0, gt=0, description="Hard time limit of one block [s]")
     visibility_timeout: float = Field(3600.0, gt=0, description="Redis redelivers an unacknowledged task after [s]")
+    db_retry_seconds: float = Field(60.0, ge=0, description="A worker's store transaction that fails on its "
+                                                             "connection is tried again on a fresh one this long")
     sqlite_busy_timeout_ms: int = Field(30_000, ge=0)
 
     @field_validator("api_tokens")
     @classmethod
-    def _tokens_long_enough(cls, value: SecretStr | None) -> SecretStr | None:
-        if value is None or not value.get_secret_value().strip():
-            return None
-        short = [t for t in _split(value.get_secret_value()) if len(t) < MIN_TOKEN_LENGTH]
+    def _blank_is_open(cls, value: SecretStr | None) -> SecretStr | None:
+        return None if value is None or not value.get_secret_value().strip() else value
+
+    @model_validator(mode="after")
+    def _tokens_long_enough(self) -> Settings:
+        """Checked on the whole settings, whose errors show the tokens masked (a field's error would print them)."""
+        short = [t for t in self.tokens if len(t) < MIN_TOKEN_LENGTH]
         if short:
             raise ValueError(f"{len(short)} API token(s) shorter than {MIN_TOKEN_LENGTH} characters")
-        return value
+        return self
 
     @model_validator(mode="after")
     def _timeouts_ordered(self) -> Settings:
@@ -73,6 +91,11 @@ class Settings(BaseSettings):
     def tokens(self) -> list[str]:
         """The configured bearer tokens ([] when the API is open)."""
         return _split(self.api_tokens.get_secret_value()) if self.api_tokens else []
+
+    @property
+    def hosts(self) -> list[str]:
+        """The allowed Host names (``["*"]``: any)."""
+        return _split(self.allowed_hosts) or ["*"]
 
     @property
     def soft_time_limit(self) -> float:
