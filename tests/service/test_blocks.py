@@ -13,7 +13,7 @@ from app.core import store
 from app.core.cache import summary_of
 from app.core.config import Settings
 from app.core.db import BlockRow, JobRow, SpeedResultRow, create_schema, session_scope, utcnow
-from app.service.jobs import plan
+from app.service.jobs import check_size, plan
 from solver.case import train_cases
 from worker.blocks import run_block
 
@@ -161,7 +161,9 @@ def test_an_envelope_block_runs_each_train_and_its_label_names_them(settings):
     trains = [{"library": "lou2007-table1", "model": "full"}, {"library": "lou2007-table1", "model": "moving_force"}]
     case = solver.parse_case({**{k: v for k, v in VERIFICATION.items() if k not in ("vehicle", "train")},
                               "name": "two trains", "trains": trains})
-    planned, _ = plan(case, [90.0, 91.0], settings)
+    sizes, problem = check_size(case, [90.0, 91.0], settings)
+    assert problem is None
+    planned = plan(case, [90.0, 91.0], sizes)
     with session_scope(settings, write=True) as session:
         row = store.add_case(session, case.model_dump(mode="json"), None)
         job = store.add_job(session, row, planned.speeds, planned.summary, planned.size, 3, None,
