@@ -29,6 +29,7 @@ from solver.case.schema import (
     VehicleMonitor,
     WilsonTheta,
     describe_errors,
+    element_count,
     elements_in,
     json_path,
     load_case,
@@ -42,6 +43,7 @@ from solver.case.vehicle import Vehicle
 __all__ = [
     "DIVISION_RTOL", "HSLM_A", "LIBRARY", "AnyTrain", "BridgeMonitor", "Case", "CaseError", "Checks", "Consist",
     "Location", "Newmark", "RailMonitor", "SpeedRange", "Vehicle", "VehicleMonitor", "WilsonTheta",
-    "describe_errors", "elements_in", "json_path", "load_case", "modal_path_problem", "parse_case", "train_cases",
+    "describe_errors", "element_count", "elements_in", "json_path", "load_case", "modal_path_problem", "parse_case",
+    "train_cases",
     "uses_modal",
 ]

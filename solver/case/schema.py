@@ -630,6 +630,14 @@ def _vehicle_problems(case: Case):
                                         "axles defines its own loads; remove the field")
 
 
+def element_count(length: float, element_length: float) -> int:
+    """Number of elements of length ``element_length`` in ``length`` of a validated case (which divides it)."""
+    count = elements_in(length, element_length)
+    if count is None:
+        raise ValueError(f"the element length {element_length} m does not divide {length} m")
+    return count
+
+
 def elements_in(length: float, element_length: float) -> int | None:
     """Number of elements of length ``element_length`` in ``length``, or None if it does not divide."""
     ratio = length / element_length

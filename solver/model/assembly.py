@@ -21,11 +21,12 @@ P_h, m_w, k_p, c_p, L_t and the bogie DOFs they hang from).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 
-from solver.case import BridgeMonitor, Case, RailMonitor, VehicleMonitor, elements_in
+from solver.case import BridgeMonitor, Case, RailMonitor, VehicleMonitor, element_count
 from solver.case.size import passage_length
 from solver.model.elements import beam_stiffness, consistent_mass
 from solver.model.irregularity import Irregularity, build_irregularity, smooth
@@ -138,9 +139,9 @@ def build_model(case: Case) -> Model:
     """Assemble every speed-independent part of the case's FE model."""
     l = case.mesh.element_length
     track = case.track
-    n_left = elements_in(track.left_approach, l) if track else 0
-    n_bridge_el = [sum(elements_in(s, l) for s in b.spans) for b in case.bridges]
-    n_rail_el = n_left + sum(n_bridge_el) + (elements_in(track.right_approach, l) if track else 0)
+    n_left = element_count(track.left_approach, l) if track else 0
+    n_bridge_el = [sum(element_count(s, l) for s in b.spans) for b in case.bridges]
+    n_rail_el = n_left + sum(n_bridge_el) + (element_count(track.right_approach, l) if track else 0)
 
     numbering = _Numbering()
     # beam 0 is the rail, beam i + 1 is bridge i
@@ -168,8 +169,8 @@ def build_model(case: Case) -> Model:
     modes: list[BridgeModes] = []
     elements: list[BeamElement] = []
     bed = track.bed if track else None
-    B_k = consistent_mass(bed.stiffness, l) if bed else None
-    B_c = consistent_mass(bed.damping, l) if bed else None
+    B_k = consistent_mass(bed.stiffness, l) if bed else np.zeros((4, 4))  # the rail bed (unused without track)
+    B_c = consistent_mass(bed.damping, l) if bed else np.zeros((4, 4))
 
     # bridges: bare K1, M for the eigen-solution, then Rayleigh C1 (eq. 20)
     bridge_el_dofs: list[list[np.ndarray]] = []
@@ -210,8 +211,8 @@ def build_model(case: Case) -> Model:
                 C_partner=-B_c if partner is not None else None,
                 beam=0, running=e,
             ))
-        beta_r = (bed.stiffness / (4 * rail.E * rail.I)) ** 0.25
-        if bed.stiffness > 0 and l > 0.5 / beta_r:
+        beta_r = (track.bed.stiffness / (4 * rail.E * rail.I)) ** 0.25
+        if track.bed.stiffness > 0 and l > 0.5 / beta_r:
             warnings.append(
                 f"rail element length {l} m exceeds 0.5/β_r = {0.5 / beta_r:.3g} m "
                 f"(β_r = (k_rb/(4 E_r I_r))^¼ = {beta_r:.4g} 1/m): rail moments under a wheel are coarse"
@@ -236,7 +237,7 @@ def build_model(case: Case) -> Model:
 def _support_nodes(bridge, l: float) -> set[int]:
     nodes, at = {0}, 0
     for span in bridge.spans:
-        at += elements_in(span, l)
+        at += element_count(span, l)
         nodes.add(at)
     return nodes
 
@@ -245,7 +246,7 @@ def _assemble(elements: list[BeamElement], n: int, kind: str) -> sp.csr_matrix:
     """Global matrix (``kind`` K, C or M) from the element rows, fixed DOFs dropped."""
     rows, cols, vals = [], [], []
     for el in elements:
-        blocks = [(el.own, getattr(el, f"{kind}_own"))]
+        blocks: list[tuple[Any, Any]] = [(el.own, getattr(el, f"{kind}_own"))]
         partner = getattr(el, f"{kind}_partner", None) if kind != "M" else None
         if partner is not None:
             blocks.append((el.partner, partner))
@@ -281,11 +282,11 @@ def _monitor_points(model: Model, index, n_left: int, bridge_first_el, n_bridge_
                                        vehicle_weights=model.vehicles.point_weights(spec.vehicle, spec.point)))
             continue
         if isinstance(spec, RailMonitor):
-            beam, node = 0, elements_in(spec.x, l)
+            beam, node = 0, element_count(spec.x, l)
             bridge = None
         else:
             bridge = case.locate(spec.x, spec.bridge).bridge
-            beam, node = bridge + 1, elements_in(spec.x, l) - bridge_first_el[bridge]
+            beam, node = bridge + 1, element_count(spec.x, l) - bridge_first_el[bridge]
         elems = by_beam[beam]
         sides = []
         if node > 0:

@@ -71,6 +71,7 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
     for point in model.monitors:
         if point.on == "vehicle":
             if not static:
+                assert A is not None, "dynamic states come with accelerations"
                 series[point.name] = {"displacement": U[:, n_s:] @ point.vehicle_weights,
                                       "acceleration": A[:, n_s:] @ point.vehicle_weights}
             continue
