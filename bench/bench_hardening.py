@@ -34,7 +34,7 @@ import httpx
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
-from tests.service.support import SHARED_REDIS, VERIFICATION, Service  # noqa: E402
+from tests.app.service.support import SHARED_REDIS, VERIFICATION, Service  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results" / "bench_hardening.json"
 PERFORMANCE = ROOT / "docs" / "performance.md"

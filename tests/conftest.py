@@ -3,7 +3,7 @@
 Markers (``pytest -m``; ``make test-fast`` runs ``-m "not service and not browser and not install"``):
 
 * ``service`` — starts real processes (uvicorn, Celery workers, Redis) or talks to them: every test under
-  tests/app/ and tests/worker/ and every test that uses a ``service``/``database_url`` fixture;
+  tests/app/ (the service and the dashboard) and every test that uses a ``service``/``database_url`` fixture;
 * ``postgres`` — runs on a PostgreSQL database (the ``postgresql`` parameter of ``database_url``);
 * ``browser`` — drives headless Chromium (the ``browser``/``page`` fixtures);
 * ``install`` — builds a fresh virtual environment or clone (slow).
@@ -44,8 +44,7 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         fixtures = set(getattr(item, "fixturenames", ()))
         parts = Path(str(item.fspath)).relative_to(ROOT).parts
-        if parts[:2] in (("tests", "app"), ("tests", "worker"), ("tests", "service"), ("tests", "dashboard")) \
-                or fixtures & SERVICE_FIXTURES:
+        if parts[:2] in (("tests", "app"), ("tests", "worker")) or fixtures & SERVICE_FIXTURES:
             item.add_marker(pytest.mark.service)
         if fixtures & BROWSER_FIXTURES:
             item.add_marker(pytest.mark.browser)

@@ -19,7 +19,7 @@ import httpx
 import pytest
 from conftest import ROOT, case_dict
 
-from tests.service.support import free_port, reference, stop_group, wait_for
+from tests.app.service.support import free_port, reference, stop_group, wait_for
 
 pytestmark = pytest.mark.install
 

@@ -36,7 +36,7 @@ from app.service.errors import Refused
 from app.service.jobs import job_or_404
 from solver.case import BridgeMonitor, VehicleMonitor, train_cases
 from solver.case.size import size_of_case
-from solver.model import default_monitors
+from solver.model import default_monitors, monitor_specs
 from solver.sweep import extremes_or_none, time_grid
 
 SCHEMA = "ttbi.history/1"
@@ -51,7 +51,7 @@ def history_case(case: solver.Case) -> tuple[solver.Case, set[str]]:
     """The case with the monitors a time history needs, and the names of those added: some deck
     point and, for vehicles with a car body, some car body (the defaults of docs/case-reference.md
     where the case monitors none)."""
-    monitors = list(case.monitors or default_monitors(case))
+    monitors = monitor_specs(case)
     names = {m.name for m in monitors}
     extra = []
     for kind in (BridgeMonitor, VehicleMonitor):

@@ -17,7 +17,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-_EXPORTS = ("BeamElement", "Model", "MonitorPoint", "build_model", "default_monitors")
+_EXPORTS = ("BeamElement", "Model", "MonitorPoint", "build_model", "default_monitors", "monitor_specs")
 
 __all__ = list(_EXPORTS)
 

@@ -271,7 +271,7 @@ def _bare_frequencies(el_dofs: list[np.ndarray], Ke: np.ndarray, Me: np.ndarray,
 
 def _monitor_points(model: Model, index, n_left: int, bridge_first_el, n_bridge_el) -> list[MonitorPoint]:
     case, l = model.case, model.l
-    specs = case.monitors if case.monitors else default_monitors(case)
+    specs = monitor_specs(case)
     by_beam: dict[int, list[BeamElement]] = {}
     for el in model.elements:
         by_beam.setdefault(el.beam, []).append(el)
@@ -296,6 +296,11 @@ def _monitor_points(model: Model, index, n_left: int, bridge_first_el, n_bridge_
         points.append(MonitorPoint(spec.name, spec.on, x=spec.x, bridge=bridge,
                                    w_dof=index.get((beam, node, 0), -1), sides=sides))
     return points
+
+
+def monitor_specs(case: Case) -> list:
+    """The monitors of a case: its own, or :func:`default_monitors` where it names none."""
+    return list(case.monitors) if case.monitors else default_monitors(case)
 
 
 def default_monitors(case: Case) -> list:

@@ -23,7 +23,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from solver.case import Case
-from solver.model import default_monitors
+from solver.model import monitor_specs
 from solver.post.checks import evaluate_checks
 from solver.post.signal import filter_record
 
@@ -64,16 +64,12 @@ def _ratio(values: list[float], static: float, scale: float) -> list[float | Non
     return [v / static for v in values]
 
 
-def _monitor_specs(case: Case) -> list:
-    return case.monitors if case.monitors else default_monitors(case)
-
-
 def results_document(case: Case, summary: dict, per_speed: list[dict]) -> dict:
     """The results document for the per-speed results ``per_speed`` (any order; sorted by speed)."""
     per_speed = sorted(per_speed, key=lambda r: r["speed"])
     speeds = [r["speed"] for r in per_speed]
     monitors = {}
-    for spec in _monitor_specs(case):
+    for spec in monitor_specs(case):
         name = spec.name
         head = {k: v for k, v in spec.model_dump().items() if k != "name" and v is not None}
         entry = dict(head)

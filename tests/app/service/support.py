@@ -28,7 +28,7 @@ from conftest import case_dict
 
 import solver
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 PG_ADMIN = os.environ.get("TTBI_TEST_PG", "postgresql://postgres@127.0.0.1:5432/test")
 SHARED_REDIS = os.environ.get("TTBI_TEST_REDIS", "redis://127.0.0.1:6379")
 
