@@ -116,6 +116,22 @@ def pg_admin(sql: str) -> None:
 
 # --- the service -------------------------------------------------------------------
 
+_COMPILED: list[bool] = []
+
+
+def compile_kernels() -> None:
+    """Solve one short speed of a vehicle case and of a moving-force case in this process, once, so that numba
+    writes its compiled kernels to its cache before any worker starts: on a clean clone a worker's first speed
+    would otherwise spend seconds compiling, longer than the tests' short leases (FAST_RECOVERY)."""
+    if _COMPILED:
+        return
+    for name in ("lou2007-ex1-full", "lou2007-verification"):
+        d = case_dict(name)
+        d["analysis"] = {**d["analysis"], "time_steps": 20, "speeds": {"start": 50.0, "stop": 50.0, "step": 1.0}}
+        solver.run_sweep(solver.parse_case(d))
+    _COMPILED.append(True)
+
+
 class Service:
     """The API and any number of workers on one store and one queue."""
 
@@ -148,6 +164,7 @@ class Service:
 
     def start_worker(self, name: str, concurrency: int = 1, ttbi_command: bool = False) -> subprocess.Popen:
         """``celery -A worker.celery_app worker`` (or ``ttbi worker``), ready to take tasks."""
+        compile_kernels()
         log = self.logs / f"worker-{name}.log"
         offset = log.stat().st_size if log.exists() else 0
         args = ([sys.executable, "-m", "ttbi", "worker", "--concurrency", str(concurrency)] if ttbi_command else
