@@ -4,8 +4,9 @@ The API works in SI: displacement m, acceleration m/s², bending moment N m, for
 An engineer reads a deflection in mm, a moment in kN·m, a force in kN and a design speed in km/h,
 so the dashboard shows those (:data:`UNITS`; speeds in m/s with km/h beside them), and the PNG and
 SVG it downloads are drawn in the same units: :func:`in_units` scales a results document before
-:mod:`solver.post.plots` draws it, and :func:`add_kmh_axis` adds a km/h axis along the top of every plot
-against speed (:func:`app.service.figures.render`).  A figure filed from the dashboard reads as the screen did.
+:mod:`solver.post.plots` draws it, and :func:`solver.post.plots.add_kmh_axis` adds a km/h axis along the
+top of every plot against speed (:func:`app.service.figures.render`).  A figure filed from the dashboard
+reads as the screen did.
 
 ``GET /dashboard/config.json`` (app/dashboard/routes.py) hands :data:`UNITS` to the page, so the
 screen and the downloads take their units from here.
@@ -16,12 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from matplotlib.axes import Axes
-
+from solver.case.base import KMH_PER_MS
 from solver.post import plots
-
-#: 1 m/s = 3.6 km/h.
-KMH_PER_MS = 3.6
 
 #: ``si``: the API's units (the default of every plot route); ``display``: the dashboard's.
 Units = Literal["si", "display"]
@@ -78,10 +75,4 @@ def in_units(document: dict, units: Units) -> dict:
     return out
 
 
-def add_kmh_axis(ax: Axes) -> Axes:
-    """A second speed axis along the top of ``ax`` (whose x axis is the speed in m/s), in km/h."""
-    top = ax.secondary_xaxis("top", functions=(lambda v: v * KMH_PER_MS, lambda k: k / KMH_PER_MS))
-    top.set_xlabel("train speed v [km/h]", fontsize=8)
-    top.tick_params(labelsize=8)
-    return top
 

@@ -31,7 +31,7 @@ from solver.model.irregularity import describe as describe_irregularity
 from solver.model.kinematics import Motion, wheel_shapes_over_time
 from solver.model.modes import filter_cutoff_hz
 from solver.model.trains import train_summary
-from solver.post.envelope import envelope_document
+from solver.post.envelope import envelope_document, speed_index
 from solver.post.measure import Measurements, measure
 from solver.post.results import results_document
 from solver.post.signal import lowpass
@@ -213,7 +213,7 @@ def run_sweep(case: Case, speeds: list[float] | None = None, workers: int = 1, p
     summaries = [case_summary(model) for model in models]
     results = _solve_speeds([(model, speed) for model in models for speed in speeds], workers, path, on_progress)
     n = len(speeds)
-    documents = [(name, results_document(sub, summary, results[t * n:(t + 1) * n]))
+    documents = [(name, results_document(sub, summary, results[speed_index(t, 0, n):speed_index(t + 1, 0, n)]))
                  for t, ((name, sub), summary) in enumerate(zip(subs, summaries))]
     return envelope_document(case, documents) if case.several_trains else documents[0][1]
 

@@ -52,7 +52,7 @@ def render(draw: Callable[[], Axes | Figure], fmt: str, units: display.Units = "
     a plot against speed in ``display`` units with a km/h axis along the top."""
     drawn = draw()
     if units == "display" and isinstance(drawn, Axes):
-        display.add_kmh_axis(drawn)
+        plots.add_kmh_axis(drawn)
     return plots.figure_bytes(drawn if isinstance(drawn, Figure) else drawn.figure, fmt)
 
 

@@ -10,6 +10,9 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
+#: 1 m/s = 3.6 km/h: speeds are given in m/s, design speeds are read in km/h.
+KMH_PER_MS = 3.6
+
 #: Relative tolerance with which the element length must divide a length.
 DIVISION_RTOL = 1e-9
 

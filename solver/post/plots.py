@@ -31,6 +31,8 @@ from matplotlib import rc_context
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure, FigureBase
 
+from solver.case.base import KMH_PER_MS
+
 #: Words for the quantities of a monitor, as axis labels.
 QUANTITY_LABELS = {"displacement": "vertical displacement", "acceleration": "vertical acceleration |a|",
                    "moment": "bending moment"}
@@ -227,6 +229,21 @@ def plot_contact(document: dict, ax: Axes | None = None) -> Axes:
     _title(ax, document.get("case_name", ""), "wheel–rail contact force (below zero: the wheel would lift)")
     _finish(ax, f"contact force [{PRETTY_UNITS.get(contact.get('unit', 'N'), contact.get('unit', 'N'))}]")
     return ax
+
+
+def _to_kmh(v):
+    return v * KMH_PER_MS
+
+
+def _from_kmh(k):
+    return k / KMH_PER_MS
+
+
+def add_kmh_axis(ax: Axes) -> None:
+    """A second speed axis along the top of ``ax`` (whose x axis is the speed in m/s), in km/h."""
+    top = ax.secondary_xaxis("top", functions=(_to_kmh, _from_kmh))
+    top.set_xlabel("train speed v [km/h]", fontsize=8)
+    top.tick_params(labelsize=8)
 
 
 def figure_bytes(fig: FigureBase, fmt: str, dpi: float = 100) -> bytes:

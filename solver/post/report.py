@@ -19,18 +19,17 @@ from __future__ import annotations
 import io
 import json
 from pathlib import Path
-from typing import Any
 
 import matplotlib
 from fpdf import FPDF
 from fpdf.fonts import FontFace
 
 from solver.case import Case, parse_case, train_cases
+from solver.case.base import KMH_PER_MS
 from solver.model.trains import characteristic_length, resonance_speeds
 from solver.post import plots
 from solver.post.results import case_sha256
 
-KMH = 3.6
 FONT = "DejaVu"
 FONT_FILES = {"": "DejaVuSans.ttf", "B": "DejaVuSans-Bold.ttf", "I": "DejaVuSans-Oblique.ttf"}
 MODES_SHOWN = 6
@@ -53,7 +52,7 @@ def number(value: float | None, digits: int = 4) -> str:
 
 def speed_text(v: float | None) -> str:
     """``83.33 m/s (300 km/h)``."""
-    return "–" if v is None else f"{v:.4g} m/s ({v * KMH:.4g} km/h)"
+    return "–" if v is None else f"{v:.4g} m/s ({v * KMH_PER_MS:.4g} km/h)"
 
 
 class _Pdf(FPDF):
@@ -183,7 +182,7 @@ def _section_model(pdf: _Pdf, case: Case, document: dict) -> None:
         rows = [["bridge, f1", *[f"n = {k}" for k in range(1, RESONANCES_SHOWN + 1)]]]
         for m in document["bridge_modes"]:
             f1 = m["frequency_hz"][0]
-            rows.append([f"{m['bridge']}, {f1:.4g} Hz"] + [f"{v:.4g} m/s\n{v * KMH:.4g} km/h"
+            rows.append([f"{m['bridge']}, {f1:.4g} Hz"] + [f"{v:.4g} m/s\n{v * KMH_PER_MS:.4g} km/h"
                                                             for v in resonance_speeds(d, f1, RESONANCES_SHOWN)])
         pdf.rows(rows)
 
@@ -205,7 +204,7 @@ def _section_checks(pdf: _Pdf, document: dict) -> None:
         rows.append([it["id"].replace("_", " "), it["clause"],
                      "–" if it["limit"] is None else f"{number(it['limit'])}{unit}",
                      "–" if it["value"] is None else f"{number(it['value'])}{unit}",
-                     "–" if it["speed"] is None else f"{it['speed']:.4g} m/s\n{it['speed'] * KMH:.4g} km/h",
+                     "–" if it["speed"] is None else f"{it['speed']:.4g} m/s\n{it['speed'] * KMH_PER_MS:.4g} km/h",
                      where, result])
     pdf.rows(rows, widths=(30, 30, 20, 20, 22, 38, 20))
     for note in checks.get("notes", []):
@@ -234,21 +233,11 @@ def _peak_rows(document: dict, monitor: str) -> list[list[str]]:
     return rows
 
 
-def _to_kmh(v: Any) -> Any:
-    return v * KMH
-
-
-def _from_kmh(k: Any) -> Any:
-    return k / KMH
-
-
 def _figure_png(document: dict, name: str) -> bytes:
     """A figure of :mod:`solver.post.plots` with km/h on a second speed axis at the top."""
     ax = plots.draw_figure(document, name)
     ax.set_title("")  # the report's headings say what it is
-    top = ax.secondary_xaxis("top", functions=(_to_kmh, _from_kmh))
-    top.set_xlabel("train speed [km/h]", fontsize=8)
-    top.tick_params(labelsize=7)
+    plots.add_kmh_axis(ax)
     return plots.figure_bytes(ax.figure, "png", dpi=FIGURE_DPI)
 
 

@@ -21,9 +21,9 @@ from openpyxl import Workbook
 from openpyxl.styles import Font
 from openpyxl.worksheet.worksheet import Worksheet
 
+from solver.case.base import KMH_PER_MS
 from solver.post.results import csv_columns
 
-KMH = 3.6
 BOLD = Font(bold=True)
 SHEET_NAME = re.compile(r"[\[\]:*?/\\]")
 
@@ -46,7 +46,7 @@ def columns(document: dict) -> list[tuple[str, list]]:
     for header, values in csv_columns(document):
         out.append((header, values))
         if header == "speed [m/s]":
-            out.append(("speed [km/h]", [v * KMH for v in values]))
+            out.append(("speed [km/h]", [v * KMH_PER_MS for v in values]))
             continue
         name, quantity, stat = header.split(" [")[0].rsplit(".", 2) if header.count(".") >= 2 else ("", "", "")
         trains = document["monitors"].get(name, {}).get(quantity, {}).get("governing_train", {}).get(stat)
@@ -77,7 +77,8 @@ def _summary(sheet: Worksheet, document: dict) -> None:
         rows += [[], ["check", "clause", "unit", "limit", "value", "speed [m/s]", "speed [km/h]", "monitor", "train",
                       "status"]]
         rows += [[it["id"], it["clause"], it["unit"], it["limit"], it["value"], it["speed"],
-                  None if it["speed"] is None else it["speed"] * KMH, it["monitor"], it.get("train"), it["status"]]
+                  None if it["speed"] is None else it["speed"] * KMH_PER_MS, it["monitor"], it.get("train"),
+                  it["status"]]
                  for it in checks["items"]]
     if document["warnings"]:
         rows += [[], ["warnings"], *[[w] for w in document["warnings"]]]

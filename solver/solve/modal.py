@@ -42,6 +42,7 @@ import math
 import numpy as np
 from numba import njit
 
+from solver.case.size import static_positions
 from solver.model import Model
 from solver.model.modes import filter_cutoff_hz, rayleigh_coefficients
 
@@ -248,8 +249,7 @@ def influence_lines(L: float, EI: float, a: float, x: np.ndarray) -> tuple[np.nd
 def static_reference_modal(model: Model) -> dict:
     """:func:`solver.sweep.static_reference` from the influence lines of the simply supported spans (exact, as
     the finite elements are at their nodes), on the same grid of train positions (Δx = l/10)."""
-    dx = model.l / 10
-    n_pos = int(math.ceil(model.passage_length / dx - 1e-9)) + 1
+    dx, n_pos = static_positions(model.case)
     x_lead = np.arange(n_pos) * dx
     veh = model.vehicles
     monitors = {}

@@ -12,8 +12,9 @@ import pytest
 from conftest import case_dict
 
 from solver import parse_case, run_sweep
+from solver.case.base import KMH_PER_MS as KMH
 from solver.post.plots import figure_names
-from solver.post.report import KMH, ReportError, number, report_pdf
+from solver.post.report import ReportError, number, report_pdf
 
 pytestmark = pytest.mark.skipif(shutil.which("pdftotext") is None, reason="poppler-utils (pdftotext) not installed")
 

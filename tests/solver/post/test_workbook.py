@@ -8,8 +8,9 @@ from conftest import case_dict
 from openpyxl import load_workbook
 
 from solver import parse_case, run_sweep
+from solver.case.base import KMH_PER_MS as KMH
 from solver.post.results import csv_columns
-from solver.post.workbook import KMH, results_xlsx, sheet_name
+from solver.post.workbook import results_xlsx, sheet_name
 
 SPEEDS = [80.0, 90.0, 93.0, 99.0]
 
