@@ -99,8 +99,10 @@ class Settings(BaseSettings):
 
     @property
     def soft_time_limit(self) -> float:
-        """A block is told to stop (and its job fails) a little before the hard limit kills it."""
-        return max(self.task_time_limit * 0.95, self.task_time_limit - 30)
+        """A block is told to stop (and its job fails with the reason) before the hard limit kills it: 30 s
+        earlier, or a quarter of the limit where that is less.  The block notices between two speeds, so the
+        gap must hold the longest single speed."""
+        return self.task_time_limit - min(30.0, self.task_time_limit / 4)
 
 
 def _split(text: str) -> list[str]:

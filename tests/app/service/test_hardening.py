@@ -127,9 +127,9 @@ def test_a_history_over_the_memory_limit_is_refused(service, tmp_path_factory, d
     assert peak_rss_mb(service.api.pid) - before < 50
 
 
-def test_the_per_token_cap_holds_under_40_simultaneous_posts(database_url, tmp_path_factory):
+def test_the_per_token_cap_holds_under_40_simultaneous_posts(own_database_url, tmp_path_factory):
     """No worker: every accepted job stays queued, so exactly the cap's number is active."""
-    capped = Service(database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"), TTBI_API_TOKENS="c" * 32,
+    capped = Service(own_database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"), TTBI_API_TOKENS="c" * 32,
                      TTBI_MAX_ACTIVE_JOBS_PER_TOKEN="8")
     headers = {"Authorization": f"Bearer {'c' * 32}"}
     body = {"case": VERIFICATION, "speeds": {"start": 90, "stop": 90, "step": 1}}
@@ -260,16 +260,16 @@ def test_security_headers_on_json_and_svg_and_docs_offline_with_the_bearer_schem
     assert schema["components"]["securitySchemes"]["bearer"]["scheme"] == "bearer"
 
 
-def test_allowed_hosts_and_a_sqlite_lock_past_the_busy_timeout(database_url, tmp_path_factory):
-    strict = Service(database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"),
+def test_allowed_hosts_and_a_sqlite_lock_past_the_busy_timeout(own_database_url, tmp_path_factory):
+    strict = Service(own_database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"),
                      TTBI_ALLOWED_HOSTS="127.0.0.1,localhost", TTBI_SQLITE_BUSY_TIMEOUT_MS="300")
     try:
         strict.start_api()
         assert strict.client.get("/health", headers={"Host": "rebound.example"}).status_code == 400
         assert strict.client.get("/health").status_code == 200
-        if database_url.startswith("sqlite"):
+        if own_database_url.startswith("sqlite"):
             import sqlite3
-            holder = sqlite3.connect(database_url.removeprefix("sqlite:///"), isolation_level=None)
+            holder = sqlite3.connect(own_database_url.removeprefix("sqlite:///"), isolation_level=None)
             holder.execute("BEGIN IMMEDIATE")
             try:
                 r = strict.client.post("/v1/cases", json=VERIFICATION)
@@ -293,9 +293,10 @@ def test_a_short_token_stops_the_api_without_printing_any_token(tmp_path):
     assert "shorter than 16 characters" in out and short not in out and good not in out, out[-2000:]
 
 
-def test_a_block_past_its_soft_time_limit_fails_its_job_with_the_reason(database_url, tmp_path_factory):
-    """TTBI_TASK_TIME_LIMIT 4 s: Celery's soft limit (3.8 s) interrupts a block of 16 slow speeds."""
-    limited = Service(database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"),
+def test_a_block_past_its_soft_time_limit_fails_its_job_with_the_reason(own_database_url, tmp_path_factory):
+    """TTBI_TASK_TIME_LIMIT 4 s: Celery's soft limit (3 s) interrupts a block of 16 speeds of 20 000 steps
+    (each a few tenths of a second, well inside the 1 s before the hard limit)."""
+    limited = Service(own_database_url, f"{SHARED_REDIS}/0", tmp_path_factory.mktemp("logs"),
                       TTBI_TASK_TIME_LIMIT="4", TTBI_VISIBILITY_TIMEOUT="30", TTBI_BLOCK_SIZE="16")
     slow = {**EX1_SLOW, "analysis": {**EX1_SLOW["analysis"], "time_steps": 20000}}
     try:
