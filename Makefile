@@ -1,10 +1,10 @@
-# Quick start:  make run   (install, then API + worker on SQLite and a local Redis)
-#               make test  (install with test extras, then the whole test suite)
+# Quick start:  make run   (install with the service extra, then API + worker on SQLite and a local Redis)
+#               make test  (install with the test extras, then the whole test suite)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: install test test-fast lint run sweep-example bench bench-service
+.PHONY: install install-service test test-fast lint run sweep-example bench bench-service
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -13,11 +13,16 @@ $(BIN)/activate:
 install: $(BIN)/activate
 	$(BIN)/pip install -q -e ".[test]"
 
-run: install
+install-service: $(BIN)/activate
+	$(BIN)/pip install -q -e ".[service]"
+
+run: install-service
 	$(BIN)/python -m app.local
 
+# Two processes (pytest-xdist), a test file on one of them: the service tests mostly wait for processes they
+# started, and the install tests for pip, so the suite takes about half as long on 2 cores.
 test: install
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 # The solver and the command line alone: no service processes, no browser, no fresh installs.
 test-fast: install

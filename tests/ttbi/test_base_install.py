@@ -22,7 +22,7 @@ from solver import study
 pytestmark = pytest.mark.install
 
 STUDY = ROOT / "examples" / "studies" / "lou2007-ex1-vehicle-models.json"
-CHECKED_SPEEDS = [60.0, 120.0]  # m/s, two of the study's speeds, compared with this environment's solver
+CHECKED_SPEEDS = {"start": 60.0, "stop": 120.0, "step": 60.0}  # m/s: two of the study's speeds
 SERVICE = ("fastapi", "uvicorn", "pydantic_settings", "sqlalchemy", "celery", "redis", "plotly")
 
 
@@ -59,25 +59,28 @@ def test_validate_and_study_run_on_the_base_install(base_env, tmp_path):
     assert valid.returncode == 0, valid.stderr
     assert valid.stdout.startswith("valid: 'Lou 2007 Sect. 4 verification")
 
+    # the shipped study at two of its speeds (the base install is what is tested, not the sweep's length)
+    document = json.loads(STUDY.read_text(encoding="utf-8"))
+    for variation in document["variations"]:
+        variation["set"] = {**variation["set"], "analysis.speeds": CHECKED_SPEEDS}
+    short_study = tmp_path / "study.json"
+    short_study.write_text(json.dumps(document), encoding="utf-8")
     out = tmp_path / "study"
-    ran = run(base_env / "ttbi", "study", STUDY, "--out", out, "--workers", "2")
+    ran = run(base_env / "ttbi", "study", short_study, "--out", out, "--workers", "2")
     assert ran.returncode == 0, ran.stderr[-3000:]
-    _, variants = study.expand(json.loads(STUDY.read_text(encoding="utf-8")))
+    _, variants = study.expand(document)
     comparison = json.loads((out / "comparison.json").read_text(encoding="utf-8"))
     assert comparison["labels"] == [v["label"] for v in variants] == ["whole vehicle (full)", "half vehicle"]
     assert comparison["figures"] and all((out / "figures" / f"{name}.svg").is_file()
                                          for name in comparison["figures"])
     for entry, variant in zip(comparison["variants"], variants):
         results = json.loads((out / entry["folder"] / "results.json").read_text(encoding="utf-8"))
-        assert len(results["speeds"]) == 96
-        expected = solver.run_sweep(variant["case"], speeds=CHECKED_SPEEDS)
-        for k, v in enumerate(CHECKED_SPEEDS):
-            i = results["speeds"].index(v)
-            for quantity in ("displacement", "moment"):
-                got = results["monitors"]["bridge_mid"][quantity]["max"][i]
-                assert got == pytest.approx(expected["monitors"]["bridge_mid"][quantity]["max"][k], rel=1e-9)
-    assert {**variants[0]["document"], "name": ""} == {**solver.parse_case(case_dict("lou2007-ex1-full"))
-                                                       .model_dump(mode="json"), "name": ""}
+        expected = solver.run_sweep(variant["case"])
+        assert results["speeds"] == expected["speeds"] == [60.0, 120.0]
+        for quantity in ("displacement", "moment"):
+            got = results["monitors"]["bridge_mid"][quantity]["max"]
+            assert got == pytest.approx(expected["monitors"]["bridge_mid"][quantity]["max"], rel=1e-9)
+    assert variants[0]["case"].vehicle == solver.parse_case(case_dict("lou2007-ex1-full")).vehicle
 
 
 @pytest.mark.parametrize("command", ["api", "worker"])

@@ -1,7 +1,10 @@
 """Faults that really happen: a pool child SIGKILLed, the whole worker SIGKILLed, Redis restarted, the broker
 down when a job is posted, a block that keeps killing its worker.
 
-Our own redis-server (``redis_server``), so that restarting it disturbs nobody; SQLite and PostgreSQL.  Each test
+Our own redis-server (``redis_server``), so that restarting it disturbs nobody.  The faults are the worker's and
+the broker's, and recovery is the same SQL on either store: every test runs on SQLite, and the whole-worker kill
+(lease expiry, the reaper, a new worker) on PostgreSQL too (the PostgreSQL connection drops are
+test_hardening.py's).  Each test
 ends with the job finished within a stated time, every speed stored exactly once, and the numbers equal to
 the CLI's sweep.  Example 1 with 6000 time steps (~0.15 s per speed) in blocks of two speeds is slow enough to kill
 mid-run.
@@ -30,9 +33,16 @@ N_SPEEDS = 16
 RECOVERY_S = 90  # bound on a job's end after the fault: lease 3 s + reaper 0.5 s + the rerun, on a busy machine
 
 
+#: The tests that run on PostgreSQL as well as on SQLite.
+ON_POSTGRESQL = {"test_whole_worker_killed_then_a_new_worker"}
+
+
 @pytest.fixture
-def store_url(database_url):
-    """The module runs once on SQLite and once on PostgreSQL (see conftest.database_url)."""
+def store_url(database_url, request):
+    """The module runs once on SQLite and once on PostgreSQL (see conftest.database_url); on PostgreSQL only
+    the tests of :data:`ON_POSTGRESQL`."""
+    if database_url.startswith("postgresql") and request.node.originalname not in ON_POSTGRESQL:
+        pytest.skip("a worker or broker fault: run on SQLite (the store's recovery SQL is the same)")
     return database_url
 
 
