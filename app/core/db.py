@@ -23,6 +23,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TypeVar
 
+from alembic import command
+from alembic.config import Config as AlembicConfig
 from sqlalchemy import (
     JSON,
     DateTime,
@@ -36,8 +38,9 @@ from sqlalchemy import (
     UniqueConstraint,
     create_engine,
     event,
+    inspect,
 )
-from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.engine import Connection, Engine, make_url
 from sqlalchemy.exc import DBAPIError, InterfaceError, OperationalError
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
 from sqlalchemy.pool import NullPool
@@ -307,12 +310,40 @@ def transact(settings: Settings, work: Callable[..., T], *args, write: bool = Tr
             wait = min(2 * wait, 2.0)
 
 
+#: The migrations (Alembic) and the revision that is the schema of release 0.1, which ``create_all`` made.
+MIGRATIONS = Path(__file__).with_name("migrations")
+BASELINE = "0001"
+#: The key of PostgreSQL's advisory lock that one process at a time holds while it migrates.
+MIGRATION_LOCK = 0x7474_6269
+
+
+def alembic_config(connection: Connection | None = None) -> AlembicConfig:
+    """Alembic's configuration for :data:`MIGRATIONS`, running on ``connection`` (and its transaction)."""
+    config = AlembicConfig(str(MIGRATIONS / "alembic.ini"))
+    config.attributes["connection"] = connection
+    return config
+
+
+@contextlib.contextmanager
+def migration_transaction(settings: Settings) -> Iterator[Connection]:
+    """A write transaction that one process at a time holds, to migrate in (SQLite: ``BEGIN IMMEDIATE``;
+    PostgreSQL: an advisory lock held to the end of the transaction).  DDL is transactional on both: a
+    migration that fails leaves the tables as they were."""
+    with get_engine(settings).execution_options(ttbi_write=True).begin() as conn:
+        if conn.dialect.name == "postgresql":
+            conn.exec_driver_sql(f"SELECT pg_advisory_xact_lock({MIGRATION_LOCK})")
+        yield conn
+
+
 def create_schema(settings: Settings) -> None:
-    """Create the tables if missing (several processes may race here: the loser retries once)."""
-    engine = get_engine(settings)
-    try:
-        Base.metadata.create_all(engine)
-    except Exception:  # a concurrent create_all on PostgreSQL: the tables exist now
-        Base.metadata.create_all(engine)
-
-
+    """Bring the store's tables to the newest migration, in place (the API and every worker call this at
+    start, one at a time: :func:`migration_transaction`): a new database gets every migration; a database
+    of release 0.1 (tables made by ``create_all``, no ``alembic_version``) is first marked as
+    :data:`BASELINE`, the schema it has, then gets the migrations after it.  Rows are kept."""
+    with migration_transaction(settings) as conn:
+        tables = set(inspect(conn).get_table_names())
+        config = alembic_config(conn)
+        if "alembic_version" not in tables and CaseRow.__tablename__ in tables:
+            log.info("store made by create_all (release 0.1): marking it as revision %s", BASELINE)
+            command.stamp(config, BASELINE)
+        command.upgrade(config, "head")

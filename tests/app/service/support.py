@@ -20,10 +20,12 @@ import subprocess
 import sys
 import time
 import uuid
-from contextlib import closing
+from collections.abc import Iterator
+from contextlib import closing, contextmanager
 from pathlib import Path
 
 import httpx
+import pytest
 from conftest import case_dict
 
 import solver
@@ -111,6 +113,24 @@ def pg_admin(sql: str) -> None:
     import psycopg
     with psycopg.connect(PG_ADMIN, autocommit=True) as conn:
         conn.execute(sql)
+
+
+@contextmanager
+def new_database(backend: str, folder: Path) -> Iterator[str]:
+    """The URL of an empty database: a SQLite file in ``folder``, or a fresh PostgreSQL database dropped
+    afterwards (the test skips where no PostgreSQL answers)."""
+    if backend == "sqlite":
+        yield f"sqlite:///{folder / 'ttbi.sqlite3'}"
+        return
+    name = f"ttbi_test_{uuid.uuid4().hex[:12]}"
+    try:
+        pg_admin(f'CREATE DATABASE "{name}"')
+    except Exception as exc:  # no PostgreSQL here
+        pytest.skip(f"PostgreSQL not available: {exc}")
+    try:
+        yield PG_ADMIN.rsplit("/", 1)[0].replace("postgresql://", "postgresql+psycopg://") + f"/{name}"
+    finally:
+        pg_admin(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
 
 
 
