@@ -14,7 +14,8 @@ with ``"added": true``.  Measuring more points does not change the solution.
 
 Solving takes from milliseconds (the verification case) to seconds: one
 history is computed at a time per API process, and the last few are kept
-(the model in the shared cache, :func:`app.core.cache.model_of`).
+(the model in the shared cache, :func:`app.core.cache.model_of`); identical
+requests at once compute it once, and each computation is logged.
 
 A job over several trains (an envelope) needs ``train=<name>`` (a name of its
 results' ``envelope.trains``): the history is that train's; without it, 422.
@@ -22,8 +23,10 @@ results' ``envelope.trains``): the history is that train's; without it, 422.
 
 from __future__ import annotations
 
+import logging
 import math
 import threading
+import time
 
 import numpy as np
 
@@ -43,6 +46,7 @@ SCHEMA = "ttbi.history/1"
 UNITS = {"time": "s", "displacement": "m", "acceleration": "m/s^2", "moment": "N m", "contact": "N"}
 DEFAULT_MAX_POINTS = 5000
 
+log = logging.getLogger(__name__)
 _histories = cache.LRU(16)
 _solving = threading.Lock()
 
@@ -150,13 +154,22 @@ def history(settings: Settings, job_id: str, speed: float, owner: str | None, ma
     case, train = job_train(cache.stored_case(case_id, lambda: document), train)
     refuse_over_memory(case, v, settings)
     key = f"{case_id}:{train}:{v!r}:{max_points}"
-
-    def compute() -> dict:
-        with _solving:  # another request may have computed it while this one waited
-            return _histories.peek(key) or history_document(case, v, max_points)
-
     out = {"job_id": job_id, **({"train": train} if train is not None else {})}
-    return {**out, **_histories.get(key, compute)}
+    return {**out, **(_histories.peek(key) or _compute_once(key, case, v, max_points, job_id))}
+
+
+def _compute_once(key: str, case: solver.Case, speed: float, max_points: int, job_id: str) -> dict:
+    """The history of ``key``, computed by one request at a time: a request that waited for the lock looks in
+    the cache again (the request before it may have computed this very history), and the one that computes it
+    keeps it before it lets the next one in.  Each computation is logged."""
+    with _solving:
+        kept = _histories.peek(key)
+        if kept is None:
+            start = time.monotonic()
+            kept = _histories.get(key, lambda: history_document(case, speed, max_points))
+            log.info("computed the time history of job %s at %g m/s in %.2f s", job_id, speed,
+                     time.monotonic() - start)
+        return kept
 
 
 def refuse_over_memory(case: solver.Case, speed: float, settings: Settings) -> None:

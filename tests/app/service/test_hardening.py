@@ -308,3 +308,24 @@ def test_a_block_past_its_soft_time_limit_fails_its_job_with_the_reason(database
         assert done["progress"]["done"] < 16
     finally:
         limited.close()
+
+
+def test_45_identical_history_requests_at_once_compute_it_once(service):
+    """45 simultaneous GETs of one time history: all get the same document, and the API's log says it was
+    computed once (the others waited for the one computing it, then found it kept)."""
+    job = service.post_job({"case": VERIFICATION, "speeds": {"start": 93, "stop": 93, "step": 1}}, headers=AUTH)
+    log = service.logs / "api.log"
+    computed = f"computed the time history of job {job['id']} at 93 m/s"
+    client = httpx.Client(base_url=service.url, timeout=60, headers=AUTH, limits=httpx.Limits(max_connections=45))
+    start = threading.Barrier(45)
+
+    def get(_):
+        start.wait()
+        return client.get(f"/v1/jobs/{job['id']}/history", params={"speed": 93})
+
+    with client, ThreadPoolExecutor(45) as pool:
+        responses = list(pool.map(get, range(45)))
+    assert [r.status_code for r in responses] == [200] * 45
+    assert all(r.content == responses[0].content for r in responses)
+    assert responses[0].json()["monitors"]["bridge_mid"]["extremes"]["displacement"]["min"] < 0
+    assert log.read_text().count(computed) == 1
