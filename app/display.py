@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from solver.case.base import KMH_PER_MS
 from solver.post import plots
 
 #: ``si``: the API's units (the default of every plot route); ``display``: the dashboard's.
@@ -44,11 +43,6 @@ UNITS = {
 #: The entries of a monitor's quantity (and of ``contact``) that carry its unit; DMFs are ratios.
 DIMENSIONED = ("max", "min", "max_abs", "filtered_max_abs", "static_max", "static_min",
                "min_force", "max_force", "track_min_force", "track_max_force")
-
-
-def speed_text(v: float) -> str:
-    """``96 m/s (345.6 km/h)``."""
-    return f"{v:g} m/s ({v * KMH_PER_MS:.5g} km/h)"
 
 
 def _times(value, scale: float):

@@ -20,8 +20,8 @@ exists: the page gets an empty ``<meta>`` of each such id
 ``GET /dashboard/config.json`` (:func:`config`) is what the page takes from
 the server rather than knowing it itself: the units it shows (app/display.py,
 the same the plot routes draw in with ``?units=display``), the words for the
-statistics of the results, the time-history panels, and the trains of the
-solver's train library.  The figures of a job it takes from
+statistics of the results, the time-history panels, the trains of the
+solver's train library, and the vehicle models of the case schema.  The figures of a job it takes from
 ``GET /v1/jobs/{id}/plots``; error paths from the API's 422 answers.
 """
 
@@ -39,6 +39,7 @@ from fastapi.responses import FileResponse, Response
 from app import display
 from app.service.figures import PANELS
 from solver.case import HSLM_A, LIBRARY
+from solver.case.vehicle import vehicle_models
 from solver.post import plots
 
 STATIC = Path(__file__).resolve().parent / "static"
@@ -108,13 +109,15 @@ def _own(path: Path, media_type: str) -> Response:
 
 @router.get("/dashboard/config.json")
 def config() -> dict:
-    """What the page shows as the server defines it: units, statistics, time-history panels, trains."""
+    """What the page shows as the server defines it: units, statistics, time-history panels, trains, vehicle
+    models."""
     return {
         "quantities": {q: {"label": u.label, "unit": u.symbol, "scale": u.scale} for q, u in display.UNITS.items()},
         "stats": plots.STAT_LABELS,
         "history_panels": [{"name": name, "title": p.title, "on": list(p.on), "quantity": p.quantity,
                             "y_label": p.y_label} for name, p in PANELS.items()],
         "trains": [{"name": name, "label": train_label(name)} for name in LIBRARY],
+        "vehicle_models": [{"name": name, "label": f"{name}: {what}"} for name, what in vehicle_models().items()],
     }
 
 

@@ -189,4 +189,4 @@ def panel_plot(settings: Settings, job_id: str, panel: str, fmt: str, speed: flo
     if panel not in figures.PANELS:
         raise Refused(404, f"Plot not found; the panels are: {', '.join(figures.PANELS)}")
     h = history(settings, job_id, speed, owner, DEFAULT_MAX_POINTS, train)
-    return figures.render(lambda: figures.plot_history(h, panel), fmt)
+    return figures.render(lambda: figures.PANELS[panel].plot(h), fmt)

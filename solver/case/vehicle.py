@@ -5,7 +5,7 @@ Units: SI (m, kg, s, N).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 from pydantic import Field, model_validator
 
@@ -95,3 +95,11 @@ class MovingForceVehicle(_VehicleBase):
 
 Vehicle = Annotated[FullVehicle | HalfVehicle | MovingForceVehicle, Field(discriminator="model")]
 
+
+
+def vehicle_models() -> dict[str, str]:
+    """Every vehicle model of :data:`Vehicle` by its tag (``vehicle.model``), with what it is (its docstring's
+    first line): ``{"full": "Paper Fig. 2: car body (y_c, θ_c), two bogies (y_t, θ_t), four wheelsets", …}``."""
+    models = get_args(get_args(Vehicle)[0])
+    return {get_args(cls.model_fields["model"].annotation)[0]: (cls.__doc__ or "").splitlines()[0].rstrip(".")
+            for cls in models}

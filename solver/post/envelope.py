@@ -86,6 +86,7 @@ def envelope_document(case: Case, documents: list[tuple[str, dict]]) -> dict:
                         for i in range(len(first["speeds"]))]
     document = {
         "schema": first["schema"], "case_name": case.name, "bridge_modes": first["bridge_modes"],
+        "resonance": [dict(r, train=t) for t, d in documents for r in d["resonance"]],
         "speeds": first["speeds"], "monitors": monitors, "contact": contact,
         "warnings": _grouped_warnings(documents),
         "solver": {k: first["solver"][k] for k in ("version", "n_dof") if k in first["solver"]}

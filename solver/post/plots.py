@@ -1,4 +1,4 @@
-"""Figures of a results document: DMF and peak responses against speed.
+"""Figures of a results document: DMF and peak responses against speed; and of a time history (one speed).
 
 Object API only (``matplotlib.figure.Figure``, never pyplot), so the helpers
 are safe in a server process and need no ``plt.close``.  Every ``plot_*``
@@ -228,6 +228,40 @@ def plot_contact(document: dict, ax: Axes | None = None) -> Axes:
     ax.legend(fontsize=8)
     _title(ax, document.get("case_name", ""), "wheel–rail contact force (below zero: the wheel would lift)")
     _finish(ax, f"contact force [{PRETTY_UNITS.get(contact.get('unit', 'N'), contact.get('unit', 'N'))}]")
+    return ax
+
+
+def speed_text(v: float) -> str:
+    """``96 m/s (345.6 km/h)``."""
+    return f"{v:g} m/s ({v * KMH_PER_MS:.5g} km/h)"
+
+
+def plot_history(history: dict, quantity: str, on: Sequence[str] = (), scale: float = 1.0,
+                 ylabel: str | None = None, title: str | None = None, ax: Axes | None = None) -> Axes:
+    """A time history (``GET /v1/jobs/{id}/history``: ``time`` [s], the series of each monitor, the contact
+    force's min and max over the wheels on the track [N]) against time: ``quantity`` (displacement,
+    acceleration, moment) of every monitor on one of ``on`` (bridge, rail, vehicle), or, for ``contact``, the
+    smallest and largest contact force.  Values × ``scale`` (SI where 1; else into the unit ``ylabel`` names);
+    a null sample leaves a gap.  Titled ``<title> at v = 96 m/s (345.6 km/h)`` over the case name."""
+    ax = _axes(ax)
+    if quantity == "contact":
+        lines = [("min over the wheels", history["contact"]["min"]), ("max over the wheels", history["contact"]["max"])]
+    else:
+        lines = [(f"{monitor}{' (added)' if m['added'] else ''}", m[quantity])
+                 for monitor, m in history["monitors"].items() if m["on"] in on]
+    for label, values in lines:
+        ax.plot(_values(history["time"]), _values(values) * scale, linewidth=1.0, label=_text(label))
+    if lines:
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no monitor of this kind", transform=ax.transAxes, ha="center", va="center")
+    heading = title or QUANTITY_LABELS.get(quantity, quantity)
+    case_name = textwrap.fill(textwrap.shorten(history.get("case_name", ""), 140), TITLE_WIDTH)
+    ax.set_title(_text(f"{heading} at v = {speed_text(history['speed'])}\n{case_name}"), fontsize=9)
+    ax.set_xlabel("time t [s]")
+    si = history["units"][quantity]
+    ax.set_ylabel(_text(ylabel or f"{heading} [{PRETTY_UNITS.get(si, si)}]"))
+    ax.grid(True, linewidth=0.4, alpha=0.6)
     return ax
 
 

@@ -24,12 +24,15 @@ from pathlib import Path
 
 from solver.case import Case
 from solver.model import monitor_specs
+from solver.model.trains import characteristic_length, resonance_speeds
 from solver.post.checks import evaluate_checks
 from solver.post.signal import filter_record
 
 SCHEMA = "ttbi.results/1"
 UNITS = {"displacement": "m", "acceleration": "m/s^2", "moment": "N m"}
 ZERO_STATIC = 1e-12
+#: Resonance speeds v_n = d·f1/n of the document: n = 1 … RESONANCE_ORDERS.
+RESONANCE_ORDERS = 10
 
 
 def solver_version() -> str:
@@ -99,6 +102,7 @@ def results_document(case: Case, summary: dict, per_speed: list[dict]) -> dict:
         "schema": SCHEMA,
         "case_name": case.name,
         "bridge_modes": summary["bridge_modes"],
+        "resonance": [resonance(case, summary["bridge_modes"])],
         "speeds": speeds,
         "monitors": monitors,
         "contact": {"unit": "N", "over": "wheels above the bridges",
@@ -122,6 +126,18 @@ def results_document(case: Case, summary: dict, per_speed: list[dict]) -> dict:
     if case.checks is not None:
         document["checks"] = evaluate_checks(case, document)
     return with_case(document, case)
+
+
+def resonance(case: Case, bridge_modes: list[dict]) -> dict:
+    """The resonance speeds of a one-train case: v_n = d·f1/n [m/s], n = 1 … :data:`RESONANCE_ORDERS`, for the
+    first natural frequency f1 [Hz] of each bridge and the distance d [m] at which the train's loads repeat
+    (:func:`solver.model.trains.characteristic_length`); ``d`` null, and no bridges, where the train has none
+    (``how`` says why)."""
+    d, how = characteristic_length(case)
+    bridges = [] if d is None else [{"bridge": m["bridge"], "f1": m["frequency_hz"][0],
+                                     "speeds": resonance_speeds(d, m["frequency_hz"][0], RESONANCE_ORDERS)}
+                                    for m in bridge_modes]
+    return {"d": d, "how": how, "bridges": bridges}
 
 
 def grouped_warnings(per_speed: list[dict]) -> list[str]:

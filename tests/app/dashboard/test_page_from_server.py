@@ -50,7 +50,10 @@ def test_the_figures_and_trains_offered_are_the_servers(service, job, page):
     offered = page.eval_on_selector_all("#plots [data-figure]", "cards => cards.map(c => c.dataset.figure)")
     assert offered == served and len(served) == 6
 
-    trains = [t["name"] for t in service.client.get("/dashboard/config.json").json()["trains"]]
+    config = service.client.get("/dashboard/config.json").json()
+    models = page.eval_on_selector_all("#f-vehicle-model option", "os => os.map(o => [o.value, o.textContent])")
+    assert models == [[m["name"], m["label"]] for m in config["vehicle_models"]]
+    trains = [t["name"] for t in config["trains"]]
     case = json.loads(page.input_value("#case-json"))
     case["train"] = {"library": "HSLM-A10"}
     page.click("#json-view summary")
@@ -81,6 +84,10 @@ def test_speeds_are_shown_in_kmh_beside_ms(service, job, page):
     kmh = next(r for r in rows if r[0] == "v [km/h]")
     for v, k in zip(ms[1:], kmh[1:]):
         assert float(k) == pytest.approx(float(v) * 3.6, rel=2e-3)
+    # the resonance speeds are the server's (the results' resonance: v_n = d·f1/n), not the page's own
+    [served] = service.results(job["id"])["resonance"]
+    assert [float(v) for v in ms[1:]] == pytest.approx(served["bridges"][0]["speeds"][:8], rel=1e-3)
+    expect(page.locator("#resonance-note")).to_contain_text(served["how"])
 
     # every plot against speed: m/s along the bottom, km/h along the top, the same speeds
     for card in page.locator("#plots [data-figure]").all():

@@ -211,7 +211,7 @@ def numbers_in(texts: str) -> list[float]:
 
 def test_dashboard_config_is_the_servers(service):
     """What the page takes from the server: the train library, the units (those of the plots drawn with
-    ?units=display), the statistics' words and the time-history panels."""
+    ?units=display), the statistics' words, the time-history panels and the vehicle models."""
     r = service.client.get("/dashboard/config.json")
     assert r.status_code == 200, r.text
     cfg = r.json()
@@ -224,6 +224,12 @@ def test_dashboard_config_is_the_servers(service):
     assert cfg["stats"] == plots.STAT_LABELS
     assert [p["name"] for p in cfg["history_panels"]] == list(PANELS)
     assert cfg["history_panels"][0]["y_label"] == "displacement [mm] (downward +)"
+    # the vehicle models are the case schema's (GET /v1/schemas/case.json: vehicle.model's tags)
+    schema = service.client.get("/v1/schemas/case.json").json()
+    tags = schema["properties"]["vehicle"]["anyOf"][0]["discriminator"]["mapping"]
+    assert [m["name"] for m in cfg["vehicle_models"]] == list(tags) == ["full", "half", "moving_force"]
+    assert cfg["vehicle_models"][0]["label"] == ("full: Paper Fig. 2: car body (y_c, θ_c), two bogies (y_t, θ_t), "
+                                                 "four wheelsets")
 
 
 def test_plot_list_is_the_solvers_figure_names(service, job):

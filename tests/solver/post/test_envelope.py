@@ -149,3 +149,15 @@ def test_worked_example_case_and_its_figure(envelope):
     _, doc = envelope
     fig = envelope_figure(doc)
     assert len(fig.axes) == 2 and len(fig.axes[0].lines) == len(TRAINS) + 3  # trains, envelope, limit, 1.2 v_d
+
+
+def test_the_resonance_speeds_of_each_train_are_its_coach_length_times_f1_over_n(envelope):
+    """HSLM-A repeats its axle forces every coach length D (EN 1991-2 Annex E): v_n = D·f1/n, per train."""
+    _, doc = envelope
+    f1 = doc["bridge_modes"][0]["frequency_hz"][0]
+    assert [r["train"] for r in doc["resonance"]] == TRAINS
+    for r in doc["resonance"]:
+        coach = HSLM_A[r["train"]][1]
+        assert r["d"] == pytest.approx(coach, abs=1e-6)
+        assert r["bridges"][0]["speeds"] == pytest.approx([coach * f1 / n for n in range(1, 11)], rel=1e-9)
+        assert r == dict(doc["per_train"][r["train"]]["resonance"][0], train=r["train"])

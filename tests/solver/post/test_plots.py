@@ -167,3 +167,40 @@ def test_no_pyplot_is_imported():
             "sys.exit('matplotlib.pyplot' in sys.modules)")
     root = Path(__file__).resolve().parents[3]
     subprocess.run([sys.executable, "-c", code], cwd=root, check=True, timeout=120)
+
+
+def history(name: str = NAME) -> dict:
+    """A time history of four samples (the shape of ``GET /v1/jobs/{id}/history``): a deck, a rail and a car-body
+    monitor, a null where a wheel is off the track."""
+    return {"schema": "ttbi.history/1", "case_name": name, "speed": 96.0,
+            "units": {"time": "s", "displacement": "m", "acceleration": "m/s^2", "moment": "N m", "contact": "N"},
+            "time": [0.0, 0.1, 0.2, 0.3],
+            "monitors": {
+                "bridge_mid": {"on": "bridge", "x": 16.0, "added": False, "displacement": [0.0, 0.002, 0.004, None],
+                               "acceleration": [0.0, 0.5, -0.7, 0.2]},
+                "rail_mid": {"on": "rail", "x": 16.0, "added": True, "displacement": [0.0, 0.0021, 0.0041, 0.001],
+                             "acceleration": [0.0, 0.6, -0.8, 0.3]},
+                "car_first_cg": {"on": "vehicle", "vehicle": 0, "point": "cg", "added": True,
+                                 "displacement": [0.0, 0.001, 0.0015, 0.002], "acceleration": [0.0, 0.1, 0.2, 0.1]}},
+            "contact": {"min": [None, 120e3, 110e3, 125e3], "max": [None, 150e3, 160e3, 140e3]}}
+
+
+def test_history_lines_are_the_monitors_series_scaled_with_gaps_for_null():
+    ax = plots.plot_history(history(), "displacement", ("bridge", "rail"), scale=1e3, ylabel="displacement [mm]",
+                            title="Deck (and rail) displacement")
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    assert list(lines) == ["bridge_mid", "rail_mid (added)"]
+    np.testing.assert_array_equal(lines["bridge_mid"].get_xdata(), [0.0, 0.1, 0.2, 0.3])
+    np.testing.assert_allclose(lines["bridge_mid"].get_ydata(), [0.0, 2.0, 4.0, np.nan])
+    assert ax.get_ylabel() == "displacement [mm]" and ax.get_xlabel() == "time t [s]"
+    title = ax.get_title()
+    assert title.startswith("Deck (and rail) displacement at v = 96 m/s (345.6 km/h)\n") and r"costs \$5" in title
+
+
+def test_history_contact_is_min_and_max_over_the_wheels_in_si_by_default():
+    ax = plots.plot_history(history(), "contact")
+    assert [line.get_label() for line in ax.get_lines()] == ["min over the wheels", "max over the wheels"]
+    np.testing.assert_allclose(ax.get_lines()[1].get_ydata(), [np.nan, 150e3, 160e3, 140e3])
+    assert ax.get_ylabel() == "contact [N]"
+    empty = plots.plot_history(history(), "acceleration", ("nowhere",))
+    assert not empty.get_lines() and empty.texts[0].get_text() == "no monitor of this kind"

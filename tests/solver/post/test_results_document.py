@@ -100,6 +100,26 @@ def test_monitors_and_modes_are_those_of_the_case(sweep):
             assert entry["x"] == point.x
 
 
+def test_resonance_speeds_are_d_f1_over_n_with_d_the_vehicle_length(sweep):
+    """Every case here runs the paper's vehicles: d = L1 + L2 + Ld = 8.75 + 8.75 + 6 = 23.5 m (Table 1)."""
+    _, doc, _ = sweep
+    [r] = doc["resonance"]
+    assert (r["d"], r["how"]) == (23.5, "d = L1 + L2 + Ld = 8.75 + 8.75 + 6 m")
+    assert [b["bridge"] for b in r["bridges"]] == [m["bridge"] for m in doc["bridge_modes"]]
+    for b, m in zip(r["bridges"], doc["bridge_modes"]):
+        assert b["f1"] == m["frequency_hz"][0]
+        assert b["speeds"] == pytest.approx([23.5 * b["f1"] / n for n in range(1, 11)], rel=1e-12)
+
+
+def test_the_first_resonance_of_the_verification_bridge_is_d_times_its_beam_frequency():
+    """32 m simply supported beam: f1 = (π / 2L²)·√(EI/m) = 4.077 Hz, so v1 = 23.5 m × f1 = 95.8 m/s."""
+    d = CASES["verification"]
+    b = d["bridges"][0]
+    f1 = math.pi / (2 * 32.0**2) * math.sqrt(b["E"] * b["I"] / b["mass_per_length"])
+    doc = run_sweep(parse_case(d), speeds=[90.0])
+    assert doc["resonance"][0]["bridges"][0]["speeds"][0] == pytest.approx(23.5 * f1, rel=1e-4)
+
+
 def test_dmf_is_max_over_static_max(sweep):
     _, doc, _ = sweep
     checked = 0

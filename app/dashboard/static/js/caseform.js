@@ -12,11 +12,8 @@ import { fmt, kmh, plural } from "./format.js";
 import { state } from "./state.js";
 
 const NUMBER = "number", INT = "int", TEXT = "text", LIST = "list", SELECT = "select";
-const VEHICLE_MODELS = [
-  ["full", "full: car body, 2 bogies, 4 wheelsets (Fig. 2)"],
-  ["half", "half vehicles, 2 wheelsets each (Fig. 5)"],
-  ["moving_force", "moving forces (static axle loads)"],
-];
+/** The case schema's vehicle models (``vehicle.model``) as options, from the server. */
+const vehicleModels = () => config.vehicle_models.map((m) => [m.name, m.label]);
 
 function formGroups(caseDoc) {
   const bridges = Array.isArray(caseDoc && caseDoc.bridges) && caseDoc.bridges.length ? caseDoc.bridges : [{}];
@@ -91,7 +88,7 @@ function trainGroup(caseDoc) {
         { path: [...at, "library"], label: "Load model", type: SELECT, wide: true,
           options: config.trains.map((t) => [t.name, t.label]) },
         { path: [...at, "model"], label: "Vehicle model", type: SELECT, optional: true,
-          options: [["", "(default)"], ...VEHICLE_MODELS] },
+          options: [["", "(default)"], ...vehicleModels()] },
         { path: [...at, "n_vehicles"], label: "Vehicles", unit: "–", type: INT, optional: true },
       ],
     };
@@ -108,7 +105,7 @@ function trainGroup(caseDoc) {
   }
   return {
     legend: "Train", cols: 2, fields: [
-      { path: ["vehicle", "model"], label: "Vehicle model", type: SELECT, options: VEHICLE_MODELS, wide: true },
+      { path: ["vehicle", "model"], label: "Vehicle model", type: SELECT, options: vehicleModels(), wide: true },
       { path: [...at, "n_vehicles"], label: "Vehicles", unit: "–", type: INT },
       { path: [...at, "Ld"], label: "Ld", unit: "m", type: NUMBER,
         title: "rear bogie centre of a vehicle to the front bogie centre of the next "

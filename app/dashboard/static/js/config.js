@@ -5,14 +5,17 @@
  *   drawn by the server in the same units, ``?units=display``);
  * * ``stats`` — the words for the per-speed statistics (max, min, max_abs, dmf, dmf_min);
  * * ``history_panels`` — the panels of a time history (the server draws the same ones);
- * * ``trains`` — the solver's train library (HSLM-A1 … A10 and the paper's train).
+ * * ``trains`` — the solver's train library (HSLM-A1 … A10 and the paper's train);
+ * * ``vehicle_models`` — the vehicle models of the case schema (``vehicle.model``: full, half, moving_force).
+ *
+ * The resonance speeds come with the results document (``resonance``), computed by the solver.
  *
  * The figures of a job come from GET /v1/jobs/{id}/plots, the paths of errors from the API's 422 answers.
  */
 
 import { api } from "./api.js";
 
-export const config = { quantities: {}, stats: {}, history_panels: [], trains: [] };
+export const config = { quantities: {}, stats: {}, history_panels: [], trains: [], vehicle_models: [] };
 
 export async function loadConfig() {
   Object.assign(config, await api("GET", "/dashboard/config.json"));

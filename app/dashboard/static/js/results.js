@@ -5,7 +5,6 @@
 import { $, el, saveBlob, setOptions, toast } from "./dom.js";
 import { api } from "./api.js";
 import { quantity } from "./config.js";
-import { theTrain, trainForm } from "./caseform.js";
 import { renderChecks } from "./checks.js";
 import { caseName, documentOf, ensureCase, figuresOf, partialQuery, progressText } from "./data.js";
 import { fmt, kmh, shortId, speedRangeText, when } from "./format.js";
@@ -91,48 +90,23 @@ function figureData(doc, figure) {
 
 // ------------------------------------------------------------------ resonance speeds
 
-/** The vehicle length d = L1 + L2 + Ld of the case's train, or why there is none. */
-function vehicleLength(caseDoc) {
-  const form = trainForm(caseDoc);
-  if (form === "several") return { why: "the case runs several trains" };
-  if (form === "axles") return { why: "the train is given by its axles, not by vehicles of one length" };
-  const train = theTrain(caseDoc);
-  if (form === "library") {
-    return { why: `the train is the load model ${train.library}, whose lengths the case does not give` };
+/** The resonance speeds of the results as the server computed them (``resonance``: per train the distance d
+ * at which its loads repeat and, per bridge, v_n = d·f1/n), each row tagged with its train and bridge where
+ * there are several; bridges of equal f1 once. ``without`` lists the trains that have none, with why. */
+function resonanceRows(doc) {
+  const entries = (doc && doc.resonance) || [];
+  const bridges = new Set(entries.flatMap((r) => r.bridges.map((b) => b.bridge)));
+  const rows = [];
+  for (const r of entries) {
+    const seen = new Set();
+    for (const b of r.bridges) {
+      if (seen.has(b.f1.toPrecision(6))) continue;
+      seen.add(b.f1.toPrecision(6));
+      const tags = [entries.length > 1 ? r.train : "", bridges.size > 1 ? `b${b.bridge}` : ""].filter(Boolean);
+      rows.push({ ...b, entry: r, tag: tags.join(", ") });
+    }
   }
-  const parts = [];
-  if (form === "consist") {
-    const vehicles = train.vehicles || [];
-    vehicles.forEach((v, k) => {
-      const next = (v && v.count > 1) || k + 1 < vehicles.length;
-      if (next && v && v.geometry) parts.push([v.geometry.L1, v.geometry.L2, v.Ld]);
-    });
-  } else if (caseDoc && caseDoc.vehicle && caseDoc.vehicle.geometry && train) {
-    parts.push([caseDoc.vehicle.geometry.L1, caseDoc.vehicle.geometry.L2, train.Ld]);
-  }
-  const lengths = parts.filter((p) => p.every(Number.isFinite))
-    .map(([L1, L2, Ld]) => ({ L1, L2, Ld, d: L1 + L2 + Ld }));
-  if (!lengths.length) return { why: "the case gives no vehicle length (one vehicle, or no geometry)" };
-  if (lengths.some((x) => Math.abs(x.d - lengths[0].d) > 1e-9)) {
-    return { why: "the vehicles of this consist differ in length" };
-  }
-  return lengths[0];
-}
-
-/** v_n = d·f1/n for each bridge (d = L1 + L2 + Ld, the vehicle length), n = 1, 2, … */
-function resonanceSpeeds(doc, caseDoc) {
-  const length = vehicleLength(caseDoc);
-  if (!("d" in length)) return { why: length.why, bridges: [] };
-  const seen = new Set();
-  const out = [];
-  for (const mode of doc.bridge_modes || []) {
-    const f1 = (mode.frequency_hz || [])[0];
-    if (!Number.isFinite(f1) || seen.has(f1.toPrecision(6))) continue;
-    seen.add(f1.toPrecision(6));
-    const speeds = Array.from({ length: 10 }, (_, i) => ({ n: i + 1, v: (length.d * f1) / (i + 1) }));
-    out.push({ bridge: mode.bridge, f1, speeds });
-  }
-  return { ...length, bridges: out };
+  return { rows, without: entries.filter((r) => r.d === null) };
 }
 
 function speedRange(job, doc) {
@@ -144,16 +118,17 @@ function speedRange(job, doc) {
 const inside = (range, v) => range && v >= range[0] - 1e-9 && v <= range[1] + 1e-9;
 
 function resonanceMarks(reso, range) {
-  if (!reso || !range || !$("show-resonance").checked) return { shapes: [], annotations: [] };
+  if (!range || !$("show-resonance").checked) return { shapes: [], annotations: [] };
   const shapes = [], annotations = [];
-  for (const b of reso.bridges) {
-    for (const { n, v } of b.speeds.filter(({ v }) => inside(range, v))) {
+  for (const row of reso.rows) {
+    row.speeds.forEach((v, i) => {
+      if (!inside(range, v)) return;
       shapes.push({ type: "line", xref: "x", yref: "paper", x0: v, x1: v, y0: 0, y1: 1,
                     line: { color: "#8a94a3", width: 1, dash: "dot" } });
       annotations.push({ xref: "x", yref: "paper", x: v, y: 1, yanchor: "top", xanchor: "left", showarrow: false,
                          font: { size: 10, color: "#5b6676" }, bgcolor: "rgba(255,255,255,0.8)",
-                         text: reso.bridges.length > 1 ? `n=${n} (b${b.bridge})` : `n=${n}` });
-    }
+                         text: row.tag ? `n=${i + 1} (${row.tag})` : `n=${i + 1}` });
+    });
   }
   return { shapes, annotations };
 }
@@ -202,9 +177,8 @@ function figureCard(job, doc, figure) {
 function drawFigures(job, doc, list) {
   if (figuresJob !== job.id) clearFigures();
   figuresJob = job.id;
-  const reso = resonanceSpeeds(doc, state.cases.get(job.case_id));
   const range = speedRange(job, doc);
-  const marks = resonanceMarks(reso, range);
+  const marks = resonanceMarks(resonanceRows(doc), range);
   const filter = $("monitor-filter").value;
   for (const figure of list) {
     let fig = figures.get(figure.name);
@@ -248,28 +222,28 @@ function renderModes(doc) {
 }
 
 function renderResonance(job, doc) {
-  const caseDoc = state.cases.get(job.case_id);
-  const reso = doc && caseDoc ? resonanceSpeeds(doc, caseDoc) : null;
+  const { rows, without } = resonanceRows(doc);
   const table = $("resonance");
   table.replaceChildren();
-  if (!reso || reso.why) {
-    $("resonance-note").textContent = reso ? `Not shown: ${reso.why}.` : "";
+  const range = speedRange(job, doc);
+  const named = (r) => (r.train ? `${r.train}: ` : "");
+  const lengths = [...new Set(rows.map((row) => row.entry))].map((r) => `${named(r)}${r.how}`);
+  const f1s = rows.map((row) => `f₁ = ${fmt(row.f1)} Hz${row.tag ? ` (${row.tag})` : ""}`);
+  const none = without.map((r) => `${named(r)}none, ${r.how}`);
+  if (!rows.length) {
+    $("resonance-note").textContent = none.length ? `Not shown: ${none.join("; ")}.` : "";
     return;
   }
-  const range = speedRange(job, doc);
-  const tagged = reso.bridges.length > 1;
-  $("resonance-note").textContent =
-    `d = L1 + L2 + Ld = ${fmt(reso.L1)} + ${fmt(reso.L2)} + ${fmt(reso.Ld)} = ${fmt(reso.d)} m, ` +
-    reso.bridges.map((b) => `f₁ = ${fmt(b.f1)} Hz${tagged ? ` (bridge ${b.bridge})` : ""}`).join(", ") +
+  $("resonance-note").textContent = [...lengths, f1s.join(", "), ...none].join("; ") +
     (range ? `; in bold: within this job's ${speedRangeText(range)}` : "");
   const N = 8;
   table.append(el("tr", {}, el("th", { text: "n" }),
     ...Array.from({ length: N }, (_, i) => el("th", { text: String(i + 1) }))));
-  for (const b of reso.bridges) {
-    const tag = tagged ? ` (b${b.bridge})` : "";
+  for (const row of rows) {
+    const tag = row.tag ? ` (${row.tag})` : "";
     for (const [label, unit] of [["v [m/s]", (v) => v], ["v [km/h]", kmh]]) {
       table.append(el("tr", {}, el("th", { text: label + tag }),
-        ...b.speeds.slice(0, N).map(({ v }) =>
+        ...row.speeds.slice(0, N).map((v) =>
           el("td", { class: inside(range, v) ? "in-range" : "", text: fmt(unit(v), 4) }))));
     }
   }
