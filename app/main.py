@@ -21,7 +21,7 @@ import solver
 from app.api.main import api_router
 from app.core import db
 from app.core.config import get_settings
-from app.models import JobCreate
+from app.models import AxlesFromCsv, JobCreate
 from app.service.errors import Refused
 from app.service.reaper import Reaper
 from solver.case import json_path
@@ -130,11 +130,11 @@ def _validation_error(request: Request, exc: RequestValidationError) -> JSONResp
 
 
 def _openapi(app: FastAPI) -> dict:
-    """The generated schema, with the case (the solver's model) and the job request as request bodies."""
+    """The generated schema, with the case (the solver's model), the job request and a CSV train as request bodies."""
     if app.openapi_schema is None:
         schema = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
         components = schema.setdefault("components", {}).setdefault("schemas", {})
-        for model in (solver.Case, JobCreate):
+        for model in (solver.Case, JobCreate, AxlesFromCsv):
             model_schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
             components.update(model_schema.pop("$defs", {}))
             components[model.__name__] = model_schema

@@ -65,6 +65,23 @@ class JobCreate(BaseModel):
         return cls.model_construct(case_id=case_id, case=case, speeds=speeds)
 
 
+class AxlesFromCsv(BaseModel):
+    """A train given by its axles as CSV text (the dashboard's upload): x [m] and load [N] per line."""
+
+    model_config = ConfigDict(extra="forbid")
+    csv: str = Field(max_length=1_000_000, description="The CSV: a line per axle, x [m] behind the first axle and "
+                                                       "its load [N]; a header line x, load optional")
+    name: str | None = Field(None, min_length=1, max_length=100, description="The train's name")
+
+    @classmethod
+    def parse(cls, body: Any) -> AxlesFromCsv:
+        """The request of a ``POST /v1/trains/axles`` body, or a CaseError naming each bad field."""
+        try:
+            return cls.model_validate(body)
+        except ValidationError as exc:
+            raise CaseError(describe_errors(exc)) from None
+
+
 def _problem(loc: list, msg: str) -> dict:
     return {"loc": loc, "path": json_path(tuple(loc)), "msg": msg}
 

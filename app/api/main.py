@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter
 
-from app.api.routes import cases, compare, examples, history, jobs, results, schemas, studies, utils
+from app.api.routes import cases, compare, examples, history, jobs, results, schemas, studies, trains, utils
 from app.dashboard import routes as dashboard
 
 api_router = APIRouter()
@@ -15,4 +15,5 @@ api_router.include_router(examples.router)
 api_router.include_router(compare.router)
 api_router.include_router(studies.router)
 api_router.include_router(schemas.router)
+api_router.include_router(trains.router)
 api_router.include_router(dashboard.router)

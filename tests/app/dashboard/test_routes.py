@@ -275,3 +275,19 @@ def test_display_document_scales_values_not_ratios(service, job):
     assert shown["contact"]["min_force"] == [v * 1e-3 for v in doc["contact"]["min_force"]]
     assert doc["monitors"]["bridge_mid"]["displacement"]["unit"] == "m"  # the document itself is untouched
     assert display.in_units(doc, "si") is doc
+
+
+def test_a_train_of_axles_from_csv_and_its_errors_by_line(service):
+    """POST /v1/trains/axles (the dashboard's CSV upload): the train, ready for a case; problems name the line."""
+    r = service.client.post("/v1/trains/axles", json={"csv": "x [m], load [N]\n0, 172100\n3, 1.5e5\n", "name": "two"})
+    assert r.status_code == 200, r.text
+    assert r.json() == {"name": "two", "axles": [{"x": 0.0, "load": 172100.0}, {"x": 3.0, "load": 150000.0}]}
+    r = service.client.post("/v1/trains/axles", json={"csv": "0,172100\n0,172100\n"})
+    assert r.status_code == 422
+    assert [(e["path"], e["msg"]) for e in r.json()["errors"]] == [
+        ("$.csv", "line 2: x: x must increase from axle to axle (towards the rear of the train): axle 1 at 0.0 m is "
+                  "not behind axle 0 at 0.0 m")]
+    r = service.client.post("/v1/trains/axles", json={"csv": 5, "trains": []})
+    assert r.status_code == 422 and {e["path"] for e in r.json()["errors"]} == {"$.csv", "$.trains"}
+    r = service.client.post("/v1/trains/axles", content="0,172100\n", headers={"Content-Type": "text/csv"})
+    assert r.status_code == 415

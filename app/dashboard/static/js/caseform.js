@@ -1,5 +1,6 @@
 /* The case being edited: the form of its main parameters, its JSON (kept in step both ways), the
- * shipped examples, an uploaded file, and the API's validation errors shown at their fields.
+ * shipped examples, an uploaded file, a train of axles from a CSV file (read by the server:
+ * POST /v1/trains/axles), and the API's validation errors shown at their fields.
  *
  * Every field knows its place in the case as a list of keys (``["bridges", 0, "spans"]``); an error of
  * the API (``{loc, path, msg}``) goes to the field whose keys begin its ``loc``, and is listed with the
@@ -75,6 +76,10 @@ export function theTrain(caseDoc) {
 }
 
 function trainGroup(caseDoc) {
+  return { ...oneTrainGroup(caseDoc), axlesCsv: trainForm(caseDoc) !== "several" };
+}
+
+function oneTrainGroup(caseDoc) {
   const form = trainForm(caseDoc);
   const at = trainPath(caseDoc);
   if (form === "several") {
@@ -95,7 +100,7 @@ function trainGroup(caseDoc) {
   }
   if (form === "axles") {
     const n = Array.isArray(theTrain(caseDoc).axles) ? theTrain(caseDoc).axles.length : 0;
-    const note = `${n} axles by position and load: edit them in the case JSON.`;
+    const note = `${n} axles by position and load: edit them in the case JSON, or load another CSV file.`;
     return { legend: "Train (axle forces)", cols: 1, note, fields: [] };
   }
   if (form === "consist") {
@@ -195,7 +200,8 @@ function renderForm() {
     const grid = el("div", { class: group.cols === 3 ? "grid3" : group.cols === 2 ? "grid2" : "" });
     const legend = el("legend", {}, group.legend);
     if (group.bridge !== undefined) legend.append(" ", bridgeTools(group, bridges));
-    root.append(el("fieldset", {}, legend, group.note ? el("p", { class: "note", text: group.note }) : null, grid));
+    root.append(el("fieldset", {}, legend, group.note ? el("p", { class: "note", text: group.note }) : null, grid,
+      group.axlesCsv ? axlesCsvInput() : null));
     for (const field of group.fields) {
       const id = "f-" + field.path.join("-");
       const unit = field.unit ? [" ", el("span", { class: "unit", text: `[${field.unit}]` })] : [];
@@ -356,6 +362,46 @@ function onUpload() {
   $("upload").value = "";
 }
 
+// ------------------------------------------------------------------ a train of axles from CSV
+
+function axlesCsvInput() {
+  const input = el("input", { type: "file", id: "axles-csv", accept: ".csv,text/csv,text/plain" });
+  input.addEventListener("change", onAxlesCsv);
+  return el("label", { for: "axles-csv", class: "upload",
+                       title: "a line per axle: x [m] behind the first axle, load [N]; a header x, load optional" },
+    "or the train's axles from a CSV file (x [m], load [N])", input);
+}
+
+/** The CSV file's axles (read by the server, which names the line of any problem) as the case's train; the
+ * case's vehicle is left out (a train of axles carries its own loads). */
+async function onAxlesCsv(event) {
+  const file = event.target.files[0];
+  event.target.value = "";
+  if (!file) return;
+  if (file.size > 1_000_000) {
+    $("source-note").textContent = `${file.name} is larger than 1 MB: not a list of axles.`;
+    return;
+  }
+  const name = file.name.replace(/\.[^.]*$/, "").slice(0, 100) || undefined;
+  let train;
+  try {
+    train = await api("POST", "/v1/trains/axles", { body: { csv: await file.text(), name } });
+  } catch (err) {
+    const errors = (err.body && err.body.errors) || [{ path: "$.csv", msg: err.message }];
+    showErrors(errors, `${file.name} is not a train of axles: ${plural(errors.length, "problem")}`, "");
+    return;
+  }
+  if (!state.case) state.case = {};
+  setPath(state.case, trainPath(state.case) || ["train"], train);
+  const dropped = state.case.vehicle !== undefined && state.case.vehicle !== null;
+  delete state.case.vehicle;
+  clearErrors();
+  writeJson();
+  renderForm();
+  $("source-note").textContent = `${file.name}: ${plural(train.axles.length, "axle")} loaded as the train`
+    + (dropped ? " (the case's vehicle left out: the axles carry their own loads)." : ".");
+}
+
 // ------------------------------------------------------------------ validation errors
 
 function setFieldError(entry, message) {
@@ -384,8 +430,9 @@ function fieldFor(loc) {
   return best;
 }
 
-/** The API's problems ({loc, path, msg}) at their fields and, with their paths, in one list. */
-export function showErrors(errors, title) {
+/** The API's problems ({loc, path, msg}) at their fields and, with their paths, in one list (``elsewhere``
+ * follows a problem that is at no field of the form). */
+export function showErrors(errors, title, elsewhere = " (edit it in the case JSON)") {
   clearErrors();
   const messages = new Map();
   const list = el("ul");
@@ -398,8 +445,7 @@ export function showErrors(errors, title) {
       messages.set(entry, (messages.get(entry) ? messages.get(entry) + "; " : "") + where + error.msg);
       first = first || entry;
     }
-    list.append(el("li", {}, el("code", { text: error.path || "$" }), " ", error.msg,
-      entry ? "" : " (edit it in the case JSON)"));
+    list.append(el("li", {}, el("code", { text: error.path || "$" }), " ", error.msg, entry ? "" : elsewhere));
   }
   for (const [entry, text] of messages) setFieldError(entry, text);
   const box = $("errors");
