@@ -18,24 +18,20 @@ from sqlalchemy import MetaData, create_engine, inspect
 from app.core import db, store
 from app.core.config import Settings
 
-from .support import new_database
-
 DATA = Path(__file__).with_name("data")
 CASE = {"name": "kept", "train": "HSLM-A1"}
 
 
-@pytest.fixture(params=["sqlite", "postgresql"])
-def database_url(request, tmp_path):
-    """An empty database of its own for each test (migrations change the schema)."""
-    with new_database(request.param, tmp_path) as url:
-        yield url
-        db.close_engines()  # before PostgreSQL drops the database
+@pytest.fixture
+def store_url(own_database_url):
+    """An empty store of its own for each test (migrations change the schema), on SQLite and PostgreSQL."""
+    yield own_database_url
+    db.close_engines()  # before PostgreSQL drops the database
 
 
 @pytest.fixture
-def settings(database_url):
-    yield Settings(database_url=database_url)
-    db.close_engines()
+def settings(store_url):
+    return Settings(database_url=store_url)
 
 
 def run_sql(database_url: str, statements: list[str]) -> None:
@@ -87,12 +83,12 @@ def head() -> str:
     return ScriptDirectory.from_config(db.alembic_config()).get_current_head()
 
 
-def test_a_release_01_store_is_upgraded_in_place_and_keeps_its_rows(database_url, settings):
-    make_release_01_store(database_url)
-    assert revision(database_url) is None
+def test_a_release_01_store_is_upgraded_in_place_and_keeps_its_rows(store_url, settings):
+    make_release_01_store(store_url)
+    assert revision(store_url) is None
     db.create_schema(settings)
-    assert revision(database_url) == head()
-    assert schema_differences(database_url) == []
+    assert revision(store_url) == head()
+    assert schema_differences(store_url) == []
     with db.session_scope(settings) as session:
         case = store.get_case(session, "c1", "alice")
         job = store.get_owned(session, db.JobRow, "j1", "alice")
@@ -107,18 +103,18 @@ def test_a_release_01_store_is_upgraded_in_place_and_keeps_its_rows(database_url
         assert [b.id for b in session.query(db.BlockRow).order_by(db.BlockRow.id)] == [1, 2]
 
 
-def test_a_new_store_is_made_by_the_migrations_and_a_second_start_changes_nothing(database_url, settings):
+def test_a_new_store_is_made_by_the_migrations_and_a_second_start_changes_nothing(store_url, settings):
     db.create_schema(settings)
-    assert revision(database_url) == head()
-    assert schema_differences(database_url) == []
+    assert revision(store_url) == head()
+    assert schema_differences(store_url) == []
     with db.session_scope(settings) as session:
         tables = set(inspect(session.connection()).get_table_names())
     assert tables == set(db.Base.metadata.tables) | {"alembic_version"}
     db.create_schema(settings)
-    assert revision(database_url) == head()
+    assert revision(store_url) == head()
 
 
-def test_processes_starting_at_once_migrate_one_at_a_time(database_url, settings):
+def test_processes_starting_at_once_migrate_one_at_a_time(store_url, settings):
     """Four starts at once on a new store (the API and three workers): all succeed, the schema is made once."""
     errors: list[BaseException] = []
 
@@ -134,16 +130,16 @@ def test_processes_starting_at_once_migrate_one_at_a_time(database_url, settings
     for t in threads:
         t.join()
     assert errors == []
-    assert revision(database_url) == head()
-    assert schema_differences(database_url) == []
+    assert revision(store_url) == head()
+    assert schema_differences(store_url) == []
 
 
-def test_the_baseline_revision_is_release_01s_schema(database_url, settings):
+def test_the_baseline_revision_is_release_01s_schema(store_url, settings):
     """The first revision makes exactly the tables of release 0.1 (``data/store-0.1-*.sql``), which is why a
     store of that release is only marked as it."""
-    make_release_01_store(database_url)
+    make_release_01_store(store_url)
     release_01 = MetaData()
-    engine = create_engine(database_url)
+    engine = create_engine(store_url)
     release_01.reflect(engine)
     release_01.drop_all(engine)
     with db.migration_transaction(settings) as conn:
