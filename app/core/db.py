@@ -9,6 +9,10 @@ write transaction starts with ``BEGIN IMMEDIATE`` so two writers queue on the
 busy timeout instead of failing on a lock upgrade.  Engines are created lazily,
 per process: a forked worker child drops the engine it inherited
 (:func:`forget_engine`) and opens its own connections.
+
+The schema is versioned by the migrations of :mod:`app.core.migrations` (Alembic):
+every process brings its database to the newest one at start (:func:`create_schema`),
+and a change of a table below is a new revision there.
 """
 
 from __future__ import annotations

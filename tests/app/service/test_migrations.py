@@ -1,7 +1,7 @@
 """Schema migrations on real SQLite and PostgreSQL: a store of release 0.1 (tables made by ``create_all``, with
 rows, no ``alembic_version``) is upgraded in place and keeps its rows; a new store is made by the migrations;
-either way the tables are the models' (alembic's ``compare_metadata`` finds no difference); processes that start
-at once migrate one at a time."""
+either way the tables are the models' (alembic's ``compare_metadata`` finds no difference: a change of a table in
+app/core/db.py without its revision fails here); processes that start at once migrate one at a time."""
 
 from __future__ import annotations
 
