@@ -127,6 +127,7 @@ def envelope_of(doc: dict, trains: list[str]) -> dict:
     n = len(env["speeds"])
     env["per_train"] = {t: copy.deepcopy(doc) for t in trains}
     env["envelope"] = {"trains": trains, "rule": "test"}
+    env["resonance"] = [dict(r, train=t) for t in trains for r in doc["resonance"]]  # as envelope_document
     for mon in env["monitors"].values():
         for q in ("displacement", "acceleration", "moment"):
             block = mon.get(q)
@@ -165,5 +166,10 @@ def test_envelope_hover_and_checks_name_the_governing_train(service, page):
     assert page.eval_on_selector(peak, "gd => gd.data[0].text.length") == 4
     assert_table_is(page, env["checks"])
     expect(page.locator("#checks-table")).to_contain_text("HSLM-A<b>7</b>")
+    # the resonance speeds, a row per train (its name as text)
+    heads = page.eval_on_selector_all("#resonance th", "ths => ths.map(th => th.textContent)")
+    assert [h for h in heads if h.startswith("v [m/s]")] == [f"v [m/s] ({t})" for t in trains]
+    marks = page.eval_on_selector(DMF, "gd => gd.layout.annotations.map(a => a.text)")
+    assert marks == ["n=1 (HSLM-A1)", "n=1 (HSLM-A&lt;b&gt;7&lt;/b&gt;)"]  # v1 = d·f1 = 95.8 m/s, within 88–100
     assert page.locator(".main b").count() == 0
     assert_clean(page)

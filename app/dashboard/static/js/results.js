@@ -127,7 +127,7 @@ function resonanceMarks(reso, range) {
                     line: { color: "#8a94a3", width: 1, dash: "dot" } });
       annotations.push({ xref: "x", yref: "paper", x: v, y: 1, yanchor: "top", xanchor: "left", showarrow: false,
                          font: { size: 10, color: "#5b6676" }, bgcolor: "rgba(255,255,255,0.8)",
-                         text: row.tag ? `n=${i + 1} (${row.tag})` : `n=${i + 1}` });
+                         text: row.tag ? `n=${i + 1} (${plain(row.tag)})` : `n=${i + 1}` });  // a train's name as text
     });
   }
   return { shapes, annotations };
@@ -228,7 +228,8 @@ function renderResonance(job, doc) {
   const range = speedRange(job, doc);
   const named = (r) => (r.train ? `${r.train}: ` : "");
   const lengths = [...new Set(rows.map((row) => row.entry))].map((r) => `${named(r)}${r.how}`);
-  const f1s = rows.map((row) => `f₁ = ${fmt(row.f1)} Hz${row.tag ? ` (${row.tag})` : ""}`);
+  const f1 = new Map(rows.map((row) => [row.bridge, row.f1]));  // a bridge's f1 is every train's
+  const f1s = [...f1].map(([b, f]) => `f₁ = ${fmt(f)} Hz${f1.size > 1 ? ` (bridge ${b})` : ""}`);
   const none = without.map((r) => `${named(r)}none, ${r.how}`);
   if (!rows.length) {
     $("resonance-note").textContent = none.length ? `Not shown: ${none.join("; ")}.` : "";
