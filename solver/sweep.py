@@ -31,9 +31,11 @@ from solver.model.irregularity import describe as describe_irregularity
 from solver.model.kinematics import Motion, wheel_shapes_over_time
 from solver.model.modes import filter_cutoff_hz
 from solver.model.trains import train_summary
-from solver.post.envelope import envelope_document, speed_index
+from solver.post.convergence import convergence_block, convergence_cases, convergence_warnings, governing_runs
+from solver.post.envelope import envelope_document, speed_index, train_and_speed
 from solver.post.measure import Measurements, measure
 from solver.post.results import results_document
+from solver.post.safety import running_safety
 from solver.post.signal import lowpass
 from solver.solve.direct import march_direct
 from solver.solve.integrators import StepRule
@@ -66,15 +68,17 @@ def solve_history(model: Model, speed: float, path: Path = "woodbury",
 
 def solve_speed(model: Model, speed: float, path: Path = "woodbury",
                 irregularity: Irregularity | None = None) -> dict:
-    """Peak responses at one speed: ``{"speed", "dt", "time_steps", "monitors", "contact", "warnings"}``, on
-    the case's irregularity unless ``irregularity`` is given."""
+    """Peak responses at one speed: ``{"speed", "dt", "time_steps", "monitors", "contact", "contact_track",
+    "running_safety", "warnings"}``, on the case's irregularity unless ``irregularity`` is given
+    (``running_safety``: :func:`solver.post.safety.running_safety`, None for moving forces)."""
     grid = time_grid(model, speed)
     if path == "woodbury" and uses_modal(model.case):
         series = modal_series(model, speed, grid.dt, grid.n_total + 1)
         load = model.vehicles.load  # bare forces: every axle carries its load over the whole running surface
         contact = {"max": float(load.max()), "min": float(load.min())}
         out = {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, series,
-               grid.dt), "contact": contact, "contact_track": dict(contact), "solution": "modal"}
+               grid.dt), "contact": contact, "contact_track": dict(contact), "running_safety": None,
+               "solution": "modal"}
         out["warnings"] = _speed_warnings(model, speed, grid.dt, contact["min"], contact["min"])
         return out
     m = solve_history(model, speed, path, irregularity)
@@ -84,7 +88,8 @@ def solve_speed(model: Model, speed: float, path: Path = "woodbury",
     contact, contact_track = extremes_or_none(m.contact[over_bridges]), extremes_or_none(m.contact[on_track])
     warnings = _speed_warnings(model, speed, grid.dt, contact["min"], contact_track["min"])
     return {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, m.monitors,
-            grid.dt), "contact": contact, "contact_track": contact_track, "warnings": warnings}
+            grid.dt), "contact": contact, "contact_track": contact_track,
+            "running_safety": running_safety(m, model.vehicles, start, end), "warnings": warnings}
 
 
 def monitor_peaks(model: Model, series: dict[str, dict[str, np.ndarray]], dt: float) -> dict:
@@ -199,13 +204,16 @@ def case_summary(model: Model) -> dict:
 # --- the sweep ---------------------------------------------------------------
 
 def run_sweep(case: Case, speeds: list[float] | None = None, workers: int = 1, path: Path = "woodbury",
-              on_progress: Callable[[int, int], None] = lambda done, total: None) -> dict:
+              on_progress: Callable[[int, int], None] = lambda done, total: None,
+              check_convergence: bool | None = None) -> dict:
     """Run every speed of the case (or ``speeds``) and return the results document; for several trains each
     train's sweep and their envelope (:mod:`solver.post.envelope`).
 
     ``workers`` > 1 runs that many speeds at a time on threads (the compiled kernels release the GIL, so the
     threads share one process, its imports and its models); ``on_progress(done, total)`` is called after
-    each speed, counting the speeds of all trains (``total`` = trains × speeds).
+    each speed, counting the speeds of all trains (``total`` = trains × speeds).  ``check_convergence``
+    (default: the case's ``analysis.convergence_check``) solves the governing speeds again with Δt/2 and with
+    the elements halved and adds the ``convergence`` block (:mod:`solver.post.convergence`) and its warnings.
     """
     subs = train_cases(case)
     speeds = list(speeds if speeds is not None else case.analysis.speeds.values())
@@ -215,7 +223,25 @@ def run_sweep(case: Case, speeds: list[float] | None = None, workers: int = 1, p
     n = len(speeds)
     documents = [(name, results_document(sub, summary, results[speed_index(t, 0, n):speed_index(t + 1, 0, n)]))
                  for t, ((name, sub), summary) in enumerate(zip(subs, summaries))]
-    return envelope_document(case, documents) if case.several_trains else documents[0][1]
+    document = envelope_document(case, documents) if case.several_trains else documents[0][1]
+    if case.analysis.convergence_check if check_convergence is None else check_convergence:
+        by_run = {train_and_speed(k, n): r for k, r in enumerate(results)}
+        block = convergence_block(case, speeds, by_run, _refined_results(case, speeds, by_run, workers, path))
+        document["convergence"] = block
+        document["warnings"] = document["warnings"] + convergence_warnings(block)
+    return document
+
+
+def _refined_results(case: Case, speeds: list[float], results: dict[tuple[int, int], dict], workers: int,
+                     path: Path) -> dict[str, dict[tuple[int, int], dict]]:
+    """Per refinement the per-speed results at the governing runs (train, speed position) of ``results``."""
+    runs = governing_runs(case, results)
+    refined = {}
+    for name, cases in convergence_cases(case).items():
+        models = {t: build_model(cases[t]) for t in sorted({t for t, _ in runs})}
+        solved = _solve_speeds([(models[t], speeds[j]) for t, j in runs], workers, path, lambda done, total: None)
+        refined[name] = dict(zip(runs, solved))
+    return refined
 
 
 def _solve_speeds(tasks: list[tuple[Model, float]], workers: int, path: Path,

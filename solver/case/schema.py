@@ -309,6 +309,9 @@ class Analysis(Strict):
     integrator: Integrator = Field(default_factory=lambda: WilsonTheta(method="wilson_theta"), description=(
         "The time integrator: Wilson-θ or Newmark-β; default Wilson-θ with θ = 1.4 (the paper's)"))
     free_vibration_time: float = Field(default=0.0, ge=0, description="Free vibration after the train has left [s]")
+    convergence_check: bool = Field(default=False, description=(
+        "Solve the governing speeds again with Δt/2 and with the elements halved and report the change of each "
+        "peak (the results' convergence block)"))
     solution: Literal["finite_element", "modal", "auto"] = Field(default="finite_element", description=(
         "finite_element (the default); modal: the exact-in-time modal path for moving forces on simply supported "
         "decks without track (solver.solve.modal); auto: modal where it applies, finite elements elsewhere"))
@@ -432,6 +435,11 @@ class Checks(Strict):
         "Deck deflection limit L/ratio of the monitor's span (EN 1990 A2.4.4.2.3(1): L/600) [-]"))
     dynamic_enhancement_limit: float | None = Field(default=None, gt=0, description=(
         "Limit of φ'_dyn = max(y_dyn/y_stat) − 1 (EN 1991-2 6.4.6.5); none: reported only [-]"))
+    unloading_ratio_limit: float = Field(default=0.6, gt=0, le=1, description=(
+        "Limit of the wheel unloading ratio ΔP/P = (P_h − R_h)/P_h over the bridges, R_h low-pass filtered at "
+        "20 Hz (running safety) [-]"))
+    contact_loss_time_limit: float = Field(default=0.0, ge=0, description=(
+        "Largest total time of lost wheel–rail contact (R_h ≤ 0) over the bridges at any speed [s]; 0: no loss"))
 
 
 def _declare_editor_schema(schema: dict) -> None:

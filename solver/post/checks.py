@@ -23,6 +23,11 @@ speed v_d (EN 1991-2, 6.4.6.2(1)) and reports its limit, the value, the speed
   monitors against the comfort level of EN 1990 A2.4.4.3.1, Table A2.9
   (very good 1.0, good 1.3, acceptable 2.0 m/s²).  Needs trains of real
   vehicles: not applicable to moving forces.
+* ``wheel_unloading`` — the largest wheel unloading ratio ΔP/P = (P_h − R_h)/P_h over the bridges, R_h
+  low-pass filtered at 20 Hz (:mod:`solver.post.safety`; the raw value beside it), against
+  ``unloading_ratio_limit`` (default 0.6).  Not applicable to moving forces.
+* ``contact_loss`` — the total time of lost contact (R_h ≤ 0) over the bridges at a speed, against
+  ``contact_loss_time_limit`` (default 0 s: any loss fails).  Not applicable to moving forces.
 
 The deck accelerations arrive filtered (:mod:`solver.post.signal`).
 """
@@ -31,13 +36,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.case import Case, train_cases
+from solver.case import Case, Checks, train_cases
 from solver.model.trains import train_layout
 
 #: EN 1990 A2.4.4.2.1(4)P: maximum peak deck acceleration [m/s²] by track form.
 DECK_ACCELERATION_LIMIT = {"ballasted": 3.5, "direct_fastening": 5.0}
 #: EN 1990 A2.4.4.3.1, Table A2.9: vertical car-body acceleration b_v [m/s²] by level of comfort.
 COMFORT_LIMIT = {"very_good": 1.0, "good": 1.3, "acceptable": 2.0}
+#: Where the running-safety limits come from (the limits themselves are the case's ``checks``).
+UNLOADING_CLAUSE = "running safety: wheel unloading ratio ΔP/P (0.6, the usual train–bridge limit, GB 5599)"
+CONTACT_LOSS_CLAUSE = "running safety: the wheels stay in contact with the rail over the bridges"
 #: EN 1991-2, 6.4.6.2(1): speeds up to this factor × the design (maximum line) speed.
 SPEED_FACTOR = 1.2
 
@@ -154,8 +162,38 @@ def evaluate_checks(case: Case, document: dict) -> dict:
     else:
         items.append(_item("car_body_acceleration", clause, "peak vertical car-body acceleration", "m/s^2", c_limit,
                            best, speeds, trains_of(vehicle[best[2]], "acceleration", "max_abs"), comfort=spec.comfort))
+    items += _running_safety_items(spec, document, use)
     return {"design_speed": spec.design_speed, "max_speed": v_max, "speeds_checked": len(use),
             "notes": notes, "passed": all(it["passed"] is not False for it in items), "items": items}
+
+
+def _running_safety_items(spec: Checks, document: dict, use: list[int]) -> list[dict]:
+    """The wheel-unloading and contact-loss checks of the document's ``running_safety`` (not applicable to
+    moving forces, which have no wheel dynamics)."""
+    safety = document.get("running_safety")
+    speeds = document["speeds"]
+    checks = (("wheel_unloading", UNLOADING_CLAUSE, "wheel unloading ratio ΔP/P over the bridges, contact force "
+               "low-pass filtered", "-", spec.unloading_ratio_limit, "unloading_ratio"),
+              ("contact_loss", CONTACT_LOSS_CLAUSE, "total time of lost wheel–rail contact over the bridges", "s",
+               spec.contact_loss_time_limit, "contact_loss_time"))
+    items = []
+    for check_id, clause, quantity, unit, limit, key in checks:
+        if safety is None:
+            items.append({"id": check_id, "clause": clause, "quantity": quantity, "unit": unit, "limit": limit,
+                          "value": None, "speed": None, "monitor": None, "passed": None, "status": "not_applicable",
+                          "reason": "the train is moving forces, which have no wheel dynamics: running safety needs "
+                                    "trains of real vehicles (full or half model)"})
+            continue
+        values = safety[key]
+        best = _governing([(values[i], values[i], "wheels", i) for i in use if values[i] is not None])
+        trains = safety.get("governing_train", {}).get(key)
+        extra = {}
+        if key == "unloading_ratio":
+            raw = _governing([(v, v, "wheels", i) for i in use if (v := safety["unloading_ratio_raw"][i]) is not None])
+            extra = {"raw_value": None if raw is None else float(raw[1]),
+                     "raw_speed": None if raw is None else float(speeds[raw[3]]), "filter": safety.get("filter")}
+        items.append(_item(check_id, clause, quantity, unit, limit, best, speeds, trains, **extra))
+    return items
 
 
 def summary_lines(checks: dict) -> list[str]:

@@ -20,7 +20,8 @@ from __future__ import annotations
 
 from solver.case import Case
 from solver.post.checks import evaluate_checks
-from solver.post.results import with_case
+from solver.post.results import SAFETY_LISTS, with_case
+from solver.post.safety import MAX_LOSSES
 
 LARGEST = ("max", "max_abs", "filtered_max_abs", "dmf", "dmf_min")
 SMALLEST = ("min",)
@@ -87,6 +88,7 @@ def envelope_document(case: Case, documents: list[tuple[str, dict]]) -> dict:
     document = {
         "schema": first["schema"], "case_name": case.name, "bridge_modes": first["bridge_modes"],
         "speeds": first["speeds"], "monitors": monitors, "contact": contact,
+        "running_safety": _running_safety(documents),
         "warnings": _grouped_warnings(documents),
         "solver": {k: first["solver"][k] for k in ("version", "n_dof") if k in first["solver"]}
         | ({"solution": first["solver"]["solution"]} if "solution" in first["solver"] else {}),
@@ -102,6 +104,29 @@ def envelope_document(case: Case, documents: list[tuple[str, dict]]) -> dict:
     if case.checks is not None:
         document["checks"] = evaluate_checks(case, document)
     return with_case(document, case)
+
+
+def _running_safety(documents: list[tuple[str, dict]]) -> dict | None:
+    """The trains' running safety: per speed the largest of each list over the trains (``governing_train``
+    names the train of each), and the longest contact losses of all, each naming its train; None where no train
+    has vehicle DOFs."""
+    have = [(t, d["running_safety"]) for t, d in documents if d.get("running_safety")]
+    if not have:
+        return None
+    first = have[0][1]
+    out = {k: v for k, v in first.items() if not isinstance(v, list)}
+    out["governing_train"] = {}
+    for key in SAFETY_LISTS:
+        values, trains = [], []
+        for i in range(len(first[key])):
+            v, k = _pick([b[key][i] for _, b in have], lambda a, b: a > b)
+            values.append(v)
+            trains.append(None if k is None else have[k][0])
+        out[key], out["governing_train"][key] = values, trains
+    out["contact_loss_count"] = sum(b["contact_loss_count"] for _, b in have)
+    losses = [{"train": t, **loss} for t, b in have for loss in b["contact_losses"]]
+    out["contact_losses"] = sorted(losses, key=lambda loss: -loss["duration"])[:MAX_LOSSES]
+    return out
 
 
 def _grouped_warnings(documents: list[tuple[str, dict]]) -> list[str]:

@@ -25,7 +25,8 @@ from pathlib import Path
 from solver.case import Case
 from solver.model import monitor_specs
 from solver.post.checks import evaluate_checks
-from solver.post.signal import filter_record
+from solver.post.safety import MAX_LOSSES, UNLOADING_FILTER_HZ
+from solver.post.signal import FILTER_ORDER, filter_record
 
 SCHEMA = "ttbi.results/1"
 UNITS = {"displacement": "m", "acceleration": "m/s^2", "moment": "N m"}
@@ -106,6 +107,7 @@ def results_document(case: Case, summary: dict, per_speed: list[dict]) -> dict:
                     "max_force": [r["contact"]["max"] for r in per_speed],
                     "track_min_force": [r["contact_track"]["min"] for r in per_speed],
                     "track_max_force": [r["contact_track"]["max"] for r in per_speed]},
+        "running_safety": running_safety_block(per_speed),
         "warnings": summary["warnings"] + grouped_warnings(per_speed),
         "solver": {"version": solver_version(), "n_dof": summary["n_dof"], "n_wheels": summary["n_wheels"],
                    "time_steps": [r["time_steps"] for r in per_speed], "dt": [r["dt"] for r in per_speed],
@@ -122,6 +124,29 @@ def results_document(case: Case, summary: dict, per_speed: list[dict]) -> dict:
     if case.checks is not None:
         document["checks"] = evaluate_checks(case, document)
     return with_case(document, case)
+
+
+#: The per-speed lists of the running-safety block, with their units.
+SAFETY_LISTS = {"unloading_ratio": "-", "unloading_ratio_raw": "-", "max_contact_force": "N", "contact_loss_time": "s"}
+
+
+def running_safety_block(per_speed: list[dict]) -> dict | None:
+    """The document's ``running_safety``: per speed the lists of :func:`solver.post.safety.running_safety` and
+    the longest contact losses over all speeds (each with its speed); None for moving forces (no speed has one).
+    Speeds stored before running safety was reported have none either."""
+    blocks = [r.get("running_safety") for r in per_speed]
+    if all(b is None for b in blocks):
+        return None
+    out: dict = {"over": "wheels of vehicles with DOFs above the bridges",
+                 "filter": {"type": "butterworth_lowpass", "order": FILTER_ORDER, "zero_phase": True,
+                            "cutoff_hz": UNLOADING_FILTER_HZ, "applies_to": "unloading_ratio"}}
+    out["units"] = dict(SAFETY_LISTS)
+    for key in SAFETY_LISTS:
+        out[key] = [None if b is None else b[key] for b in blocks]
+    losses = [{"speed": r["speed"], **loss} for r, b in zip(per_speed, blocks) if b for loss in b["contact_losses"]]
+    out["contact_loss_count"] = sum(b["contact_loss_count"] for b in blocks if b)
+    out["contact_losses"] = sorted(losses, key=lambda loss: -loss["duration"])[:MAX_LOSSES]
+    return out
 
 
 def grouped_warnings(per_speed: list[dict]) -> list[str]:
@@ -152,6 +177,8 @@ def csv_columns(document: dict) -> list[tuple[str, list]]:
                     cols.append((f"{name}.{quantity}.{key} [{unit}]", block[key]))
     for key in ("min_force", "max_force", "track_min_force", "track_max_force"):
         cols.append((f"contact.{key} [N]", document["contact"][key]))
+    if safety := document.get("running_safety"):
+        cols += [(f"running_safety.{key} [{unit}]", safety[key]) for key, unit in SAFETY_LISTS.items()]
     return cols
 
 

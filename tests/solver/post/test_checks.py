@@ -16,6 +16,10 @@ from solver.post.signal import butterworth_sos, lowpass, sosfiltfilt
 SCHEMA = results_schema()
 
 
+def by_id(checks: dict, check_id: str) -> dict:
+    return next(it for it in checks["items"] if it["id"] == check_id)
+
+
 def test_lowpass_removes_a_sine_above_the_cutoff_and_keeps_one_below():
     dt, fc = 1e-3, 45.0
     t = np.arange(0, 4, dt)
@@ -131,7 +135,7 @@ def test_a_check_fails_when_its_limit_is_below_the_value(checked):
     direct = parse_case(_verification({"design_speed": 70.0, "track": "direct_fastening"}))
     assert evaluate_checks(direct, doc)["items"][0]["limit"] == 5.0
     lines = summary_lines(evaluate_checks(tight, doc))
-    assert len(lines) == 5 and lines[0].startswith("deck_acceleration:")
+    assert len(lines) == 7 and lines[0].startswith("deck_acceleration:")
     assert lines[0].endswith("fail [EN 1990 A2.4.4.2.1(4)P]")
 
 
@@ -148,7 +152,7 @@ def test_car_body_comfort_with_real_vehicles_and_not_with_moving_forces():
     d["analysis"]["speeds"] = {"start": 60.0, "stop": 80.0, "step": 20.0}
     d["checks"] = {"design_speed": 70.0, "comfort": "good"}
     doc = run_sweep(parse_case(d))
-    item = doc["checks"]["items"][-1]
+    item = by_id(doc["checks"], "car_body_acceleration")
     vehicle = {n: e for n, e in doc["monitors"].items() if e["on"] == "vehicle"}
     assert vehicle and item["limit"] == COMFORT_LIMIT["good"] == 1.3
     best = max((e["acceleration"]["max_abs"][i], n, i) for n, e in vehicle.items() for i in range(2))
@@ -157,7 +161,7 @@ def test_car_body_comfort_with_real_vehicles_and_not_with_moving_forces():
     d["vehicle"]["model"] = "moving_force"
     d["monitors"] = [m for m in d["monitors"] if m["on"] != "vehicle"]
     doc = run_sweep(parse_case(d))
-    item = doc["checks"]["items"][-1]
+    item = by_id(doc["checks"], "car_body_acceleration")
     assert item["status"] == "not_applicable" and "moving forces" in item["reason"]
 
 

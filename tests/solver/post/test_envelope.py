@@ -102,7 +102,7 @@ def test_cli_sweep_prints_the_envelope_and_one_line_per_check(tmp_path, capsys):
     lines = capsys.readouterr().out.splitlines()
     doc = json.loads((tmp_path / "out" / "results.json").read_text())
     checks = [line for line in lines if line.startswith("check ")]
-    assert len(checks) == len(doc["checks"]["items"]) == 5
+    assert len(checks) == len(doc["checks"]["items"]) == 7
     acc = doc["checks"]["items"][0]
     assert checks[0].startswith(f"check deck_acceleration: {acc['value']:.4g} m/s^2 at {acc['speed']:g} m/s (mid, "
                                 f"{acc['train']}) vs limit 0.5: fail")
