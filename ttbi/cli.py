@@ -143,6 +143,9 @@ def configure_sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", action="store_true", help="also write DMF and peak figures (PNG, SVG) to DIR")
     parser.add_argument("--xlsx", action="store_true", help="also write results.xlsx (a sheet per train, units in "
                         "the headers)")
+    parser.add_argument("--check-convergence", action="store_true", help="also solve the governing speeds with Δt/2 "
+                        "and with the elements halved and report the change of each peak (as the case field "
+                        "analysis.convergence_check)")
 
 
 def _positive_int(text: str) -> int:
@@ -167,6 +170,8 @@ def run_sweep(args: argparse.Namespace) -> int:
     out = _out_dir(args.out)
     if out is None:
         return EXIT_FAILED
+    if args.check_convergence:
+        case = case.model_copy(update={"analysis": case.analysis.model_copy(update={"convergence_check": True})})
     print(f"sweep: {case_line(case)}", file=sys.stderr)
     with tqdm(total=case.analysis.speeds.count, unit="speed", file=sys.stderr, desc="speeds") as bar:
         def on_progress(done: int, total: int) -> None:
@@ -210,6 +215,12 @@ def summary_lines(document: dict) -> list[str]:
                          f"({block['governing_train']['max'][i]})")
     if "checks" in document:
         lines += [f"check {line}" for line in check_lines(document["checks"])]
+    if "convergence" in document:
+        block = document["convergence"]
+        exceeded = sum(it["exceeded"] for it in block["items"])
+        lines.append(f"convergence: {len(block['items'])} peaks at {len(block['runs'])} governing speeds solved again "
+                     f"with Δt/2 and with the elements halved: " + ("all within their tolerances" if not exceeded
+                                                                     else f"{exceeded} beyond their tolerance"))
     return lines
 
 

@@ -52,7 +52,7 @@ class Peak:
     def value(self, result: dict) -> float | None:
         """The peak in a per-speed result, or None where the result has none."""
         if self.monitor is None:
-            return (result.get("contact") or {}).get(self.stat) if result.get("running_safety") else None
+            return (result.get("contact") or {}).get(self.stat) if result.get("running_safety") is not None else None
         return result["monitors"].get(self.monitor, {}).get(self.quantity, {}).get(self.stat)
 
 
