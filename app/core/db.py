@@ -43,6 +43,7 @@ from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sess
 from sqlalchemy.pool import NullPool
 
 from app.core.config import Settings
+from solver.case import upgrade_stored_case
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")
@@ -79,6 +80,18 @@ class UTCDateTime(TypeDecorator):
         return value
 
 
+class StoredCase(TypeDecorator):
+    """A case document (JSON), read back as today's schema reads it with the meaning it had when it was
+    stored (:func:`solver.case.upgrade_stored_case`): the one place a stored case is loaded, so a case stored
+    before a change of the case schema, and a job queued on it, keep their physics."""
+
+    impl = JSON
+    cache_ok = True
+
+    def process_result_value(self, value: dict | None, dialect) -> dict | None:
+        return None if value is None else upgrade_stored_case(value)
+
+
 class Base(DeclarativeBase):
     pass
 
@@ -88,7 +101,7 @@ class CaseRow(Base):
     id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
     owner: Mapped[str | None] = mapped_column(String(64), index=True)
     name: Mapped[str] = mapped_column(String(200))
-    document: Mapped[dict] = mapped_column(JSON)
+    document: Mapped[dict] = mapped_column(StoredCase)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
 
 

@@ -10,7 +10,9 @@ stays light).
 * :mod:`solver.case.vehicle` — the vehicle models;
 * :mod:`solver.case.consist` — a train resolved to its vehicles in running order;
 * :mod:`solver.case.schema` — the case and its consistency rules;
-* :mod:`solver.case.describe` — one-line descriptions of a case's trains.
+* :mod:`solver.case.describe` — one-line descriptions of a case's trains;
+* :mod:`solver.case.refine` — a case refined in time and space (convergence checks);
+* :mod:`solver.case.upgrade` — stored case documents keep their meaning as the schema grows.
 """
 
 from solver.case.base import DIVISION_RTOL
@@ -38,12 +40,13 @@ from solver.case.schema import (
     train_cases,
     uses_modal,
 )
+from solver.case.upgrade import upgrade_stored_case
 from solver.case.vehicle import Vehicle
 
 __all__ = [
     "DIVISION_RTOL", "HSLM_A", "LIBRARY", "AnyTrain", "BridgeMonitor", "Case", "CaseError", "Checks", "Consist",
     "Location", "Newmark", "RailMonitor", "SpeedRange", "Vehicle", "VehicleMonitor", "WilsonTheta",
     "describe_errors", "element_count", "elements_in", "json_path", "load_case", "modal_path_problem", "parse_case",
-    "train_cases",
+    "train_cases", "upgrade_stored_case",
     "uses_modal",
 ]
