@@ -24,15 +24,19 @@ from app.core import cache, store
 from app.core.config import Settings
 from app.core.db import CaseRow, transact
 from solver.case import train_cases
+from solver.post.convergence import convergence_cases
 
 log = logging.getLogger(__name__)
 
 
-def model_for(settings: Settings, case_id: str, train: int) -> solver.Model:
+def model_for(settings: Settings, case_id: str, train: int, refinement: str | None = None) -> solver.Model:
     """The speed-independent model of a stored case; of a case with several trains, the model of its
-    ``train``-th one (:func:`solver.case.train_cases`)."""
+    ``train``-th one (:func:`solver.case.train_cases`); for a solve of the convergence check, of that train's
+    case refined by ``refinement`` (:func:`solver.post.convergence.convergence_cases`)."""
     case = cache.stored_case(case_id, lambda: transact(settings, lambda s: s.get(CaseRow, case_id).document,
                                                        write=False))
+    if refinement is not None:
+        return cache.model_of(convergence_cases(case)[refinement][train])
     return cache.model_of(train_cases(case)[train][1])
 
 
@@ -54,9 +58,9 @@ def run_block(settings: Settings, block_id: int, task_id: str,
         log.info("block %s not run: %s", block_id, claim)
         return f"skipped: {claim}"
     label = f"block {claim.index} of job {claim.job_id}"
-    for speed_index, train, speed in claim.todo:
+    for speed_index, train, speed, refinement in claim.todo:
         try:
-            result = solve(model_for(settings, claim.case_id, train), speed)
+            result = solve(model_for(settings, claim.case_id, train, refinement), speed)
         except (Exception, *stop_errors) as exc:  # a failed solve fails the job, with the reason
             reason = f"the solver failed at {speed:g} m/s: {type(exc).__name__}: {exc}"
             if isinstance(exc, stop_errors):

@@ -16,6 +16,8 @@ Rules kept here:
   train ``t`` at speed ``j``.  The blocks run speed indices; what a worker solves (:class:`Todo`)
   and what the results read (:func:`stored_by_train`) come split into train and speed from here
   (:func:`solver.post.envelope.train_and_speed`).
+* A job whose case asks for a convergence check solves its governing runs again after its sweep, in blocks
+  added when the sweep is stored (speed indices from T·S on, :func:`add_convergence_blocks`).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from sqlalchemy import and_, case, func, or_, select, update
 from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session
 
+from app.core import cache
 from app.core.config import Settings
 from app.core.db import (
     ACTIVE,
@@ -49,6 +52,7 @@ from app.core.db import (
     StudyRow,
     utcnow,
 )
+from solver.post.convergence import REFINEMENTS, governing_runs
 from solver.post.envelope import train_and_speed
 
 # --- cases and jobs --------------------------------------------------------------
@@ -123,10 +127,12 @@ def lock_owner(session: Session, owner: str | None) -> None:
 
 
 def progress(session: Session, job_ids: list[str]) -> dict[str, int]:
-    """Stored speeds per job."""
+    """Stored speeds per job (of its sweep: a convergence check's solves are not counted)."""
     if not job_ids:
         return {}
-    rows = session.execute(select(SpeedResultRow.job_id, func.count()).where(SpeedResultRow.job_id.in_(job_ids))
+    rows = session.execute(select(SpeedResultRow.job_id, func.count())
+                           .join(JobRow, JobRow.id == SpeedResultRow.job_id)
+                           .where(SpeedResultRow.job_id.in_(job_ids), SpeedResultRow.speed_index < JobRow.total)
                            .group_by(SpeedResultRow.job_id))
     counts = dict(rows.all())
     return {j: counts.get(j, 0) for j in job_ids}
@@ -136,7 +142,8 @@ def stored_by_train(session: Session, job: JobRow) -> list[dict[int, dict]]:
     """Per train of the job (one unless it is an envelope over trains) its stored results by speed position
     ``j`` (the speed ``job.speeds[j]``)."""
     rows = session.execute(select(SpeedResultRow.speed_index, SpeedResultRow.result)
-                           .where(SpeedResultRow.job_id == job.id).order_by(SpeedResultRow.speed_index))
+                           .where(SpeedResultRow.job_id == job.id, SpeedResultRow.speed_index < job.total)
+                           .order_by(SpeedResultRow.speed_index))
     out: list[dict[int, dict]] = [{} for _ in range(job.total // len(job.speeds))]
     for k, result in rows.all():
         t, j = train_and_speed(k, len(job.speeds))
@@ -162,13 +169,70 @@ def set_status(session: Session, job_id: str, status: str, error: str | None = N
 
 
 def finish_if_complete(session: Session, job_id: str) -> bool:
-    """Mark the job succeeded once every speed is stored (decided from the store, not from messages)."""
+    """Mark the job succeeded once every speed is stored (decided from the store, not from messages).  A job
+    whose case asks for a convergence check gets its convergence blocks once its sweep is stored
+    (:func:`add_convergence_blocks`), and succeeds once their solves are stored too."""
     job = session.get(JobRow, job_id)
     if job is None or job.status not in ACTIVE:
         return False
     if progress(session, [job_id])[job_id] < job.total:
         return False
+    if CONVERGENCE in job.summary:
+        if job.summary[CONVERGENCE].get("runs") is None:
+            add_convergence_blocks(session, job)
+        wanted = len(REFINEMENTS) * len(job.summary[CONVERGENCE]["runs"])
+        stored = session.scalar(select(func.count()).select_from(SpeedResultRow).where(
+            SpeedResultRow.job_id == job_id, SpeedResultRow.speed_index >= job.total))
+        if stored < wanted:
+            return False
     return set_status(session, job_id, SUCCEEDED)
+
+
+# --- the convergence check --------------------------------------------------------
+#
+# A job whose case asks for a convergence check (``analysis.convergence_check``) has ``summary["convergence"]``:
+# ``{"runs": None}`` until its sweep is stored, then ``{"runs": [[t, j], ...]}``, the governing runs
+# (:func:`solver.post.convergence.governing_runs`).  Its solves have the speed indices k = total + 2g + r after
+# the sweep's: run g of ``runs`` in the refinement r of :data:`solver.post.convergence.REFINEMENTS`.
+
+CONVERGENCE = "convergence"
+
+
+def add_convergence_blocks(session: Session, job: JobRow) -> None:
+    """The governing runs of the job's stored sweep, kept in its summary, and the blocks that solve them
+    (``pending``: the reaper sends them)."""
+    case = cache.stored_case(job.case_id, lambda: session.get(CaseRow, job.case_id).document)
+    by_run = {(t, j): r for t, results in enumerate(stored_by_train(session, job)) for j, r in results.items()}
+    runs = governing_runs(case, by_run)
+    job.summary = {**job.summary, CONVERGENCE: {"runs": [list(run) for run in runs]}}
+    first = session.scalar(select(func.coalesce(func.max(BlockRow.index), -1)).where(BlockRow.job_id == job.id)) + 1
+    solves = len(REFINEMENTS) * len(runs)
+    # a refined solve costs about twice a speed of the sweep: blocks of half the sweep's
+    size = (session.scalar(select(func.max(BlockRow.hi - BlockRow.lo)).where(BlockRow.job_id == job.id)) + 1) // 2
+    for n, lo in enumerate(range(job.total, job.total + solves, size)):
+        session.add(BlockRow(job_id=job.id, index=first + n, lo=lo, hi=min(lo + size, job.total + solves),
+                             state=PENDING, attempts=0, sends=0))
+    session.flush()
+
+
+def convergence_solve(job: JobRow, k: int) -> tuple[int, int, str]:
+    """(train, speed position, refinement) of the convergence solve with speed index ``k`` ≥ ``job.total``."""
+    g, r = divmod(k - job.total, len(REFINEMENTS))
+    t, j = job.summary[CONVERGENCE]["runs"][g]
+    return t, j, list(REFINEMENTS)[r]
+
+
+def stored_refined(session: Session, job: JobRow) -> dict[str, dict[tuple[int, int], dict]]:
+    """The job's stored convergence solves: per refinement, by run (train, speed position)."""
+    out: dict[str, dict[tuple[int, int], dict]] = {name: {} for name in REFINEMENTS}
+    if (job.summary.get(CONVERGENCE) or {}).get("runs") is None:
+        return out
+    rows = session.execute(select(SpeedResultRow.speed_index, SpeedResultRow.result)
+                           .where(SpeedResultRow.job_id == job.id, SpeedResultRow.speed_index >= job.total))
+    for k, result in rows.all():
+        t, j, name = convergence_solve(job, k)
+        out[name][(t, j)] = result
+    return out
 
 
 # --- studies ----------------------------------------------------------------------
@@ -223,11 +287,13 @@ def unsent_blocks(session: Session, job_id: str) -> list[int]:
 
 class Todo(NamedTuple):
     """A speed of a block still to solve: the job's speed index, the train that runs (0 unless the job is an
-    envelope over trains) and the speed [m/s]."""
+    envelope over trains), the speed [m/s] and, for a solve of the convergence check, the refinement (a key of
+    :data:`solver.post.convergence.REFINEMENTS`)."""
 
     index: int
     train: int
     speed: float
+    refinement: str | None = None
 
 
 @dataclass(frozen=True)
@@ -245,6 +311,8 @@ class Claim:
 def block_label(block: BlockRow, job: JobRow) -> str:
     """``block 3 (speeds 58 to 72 m/s)``; of a job over several trains, the speeds of each train in the block:
     ``block 3 (HSLM-A1 at speeds 96 to 98 m/s, HSLM-A2 at speeds 90 to 94 m/s)``."""
+    if block.lo >= job.total:
+        return f"block {block.index} (convergence check)"
     speeds: dict[int, list[float]] = {}
     for k in range(block.lo, block.hi):
         t, j = train_and_speed(k, len(job.speeds))
@@ -292,9 +360,14 @@ def claim_block(session: Session, block_id: int, task_id: str, owner: str, setti
         SpeedResultRow.speed_index < block.hi)))
     todo = []
     for k in range(block.lo, block.hi):
-        if k not in stored:
+        if k in stored:
+            continue
+        if k < job.total:
             t, j = train_and_speed(k, len(job.speeds))
             todo.append(Todo(k, t, job.speeds[j]))
+        else:
+            t, j, refinement = convergence_solve(job, k)
+            todo.append(Todo(k, t, job.speeds[j], refinement))
     return Claim(block_id, block.index, job.id, job.case_id, todo, block.attempts + 1)
 
 

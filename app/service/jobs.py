@@ -2,7 +2,9 @@
 one job per variant, for studies (:mod:`app.service.studies`).
 
 Planning sizes a job before anything is stored: DOF × time steps, summed over its speeds (the steps of each
-speed include dt_max and the tail) and its trains, is refused above ``TTBI_MAX_JOB_SIZE``.  The summary of
+speed include dt_max and the tail) and its trains, and over the solves of its convergence check where the case
+asks for one (:func:`convergence_work`: an upper bound, since the governing speeds are known only once the
+sweep is stored), is refused above ``TTBI_MAX_JOB_SIZE``.  The summary of
 the case (:func:`app.core.cache.summary_of`) is computed then and stored with the job.
 
 A job over several trains (``trains``, or the HSLM-A family) runs every train at every speed (speed
@@ -28,6 +30,7 @@ from app.service.dispatch import send_blocks
 from app.service.errors import Refused
 from solver.case import json_path, train_cases
 from solver.case.size import CaseSize, size_of_case
+from solver.post.convergence import convergence_cases, reported_peaks
 
 #: One model build (and summary) at a time per API process: a build's memory is bounded by TTBI_MAX_MEMORY_BYTES.
 _building = threading.Lock()
@@ -97,17 +100,40 @@ def _memory_problem(size: CaseSize, settings: Settings) -> TooLarge | None:
                     f"mesh.element_length")
 
 
+def convergence_work(case: solver.Case, speeds: list[float]) -> tuple[float, float]:
+    """(DOF × time steps, memory [bytes]) of the convergence check of a job at most: every reported peak
+    (:func:`solver.post.convergence.reported_peaks`) governing at its own run, each solved in every refinement
+    at the costliest speed of the costliest train; nothing where the case asks for no check."""
+    if not case.analysis.convergence_check:
+        return 0.0, 0.0
+    runs = min(len(reported_peaks(case)), len(train_cases(case)) * len(speeds))
+    work, memory = 0.0, 0.0
+    for cases in convergence_cases(case).values():
+        sizes = [size_of_case(sub, speeds) for sub in cases]
+        work += runs * max(s.n_dof * n for s in sizes for n in s.steps)
+        memory = max(memory, *(max(s.memory) for s in sizes))
+    return work, memory
+
+
 def check_size(case: solver.Case, speeds: list[float], settings: Settings) -> tuple[list[CaseSize], TooLarge | None]:
     """The sizes of the job running ``case`` at ``speeds`` (one per train, :func:`solver.case.size.size_of_case`,
-    from the case alone: nothing is built) and why it is over the limits (None if it is not)."""
+    from the case alone: nothing is built) and why it is over the limits (None if it is not).  A convergence
+    check (:func:`convergence_work`) counts with the job's work and memory."""
     sizes = [size_of_case(sub, speeds) for _, sub in train_cases(case)]
-    work = sum(s.dof_steps for s in sizes)
+    convergence, convergence_memory = convergence_work(case, speeds)
+    work = sum(s.dof_steps for s in sizes) + convergence
+    if convergence_memory > settings.max_memory_bytes:
+        return sizes, TooLarge(("analysis", "convergence_check"), f"the convergence check needs too much memory: a "
+                               f"refined solve needs about {convergence_memory / 1e9:.3g} GB, above the limit of "
+                               f"{settings.max_memory_bytes / 1e9:.3g} GB (TTBI_MAX_MEMORY_BYTES); use fewer "
+                               f"analysis.time_steps, a longer mesh.element_length, or no convergence check")
     if work > settings.max_job_size:
         parts = (f"{sizes[0].n_dof} DOF × {sizes[0].dof_steps / sizes[0].n_dof / len(speeds):.0f} time steps"
                  if len(sizes) == 1 else f"{len(sizes)} trains, DOF × time steps summed over them")
         fewer = "fewer speeds, fewer trains" if len(sizes) > 1 else "fewer speeds"
-        return sizes, TooLarge((), f"the job is too large: {parts} × {len(speeds)} speeds = {work:.3g}, above the "
-                                   f"limit of {settings.max_job_size:.3g} (TTBI_MAX_JOB_SIZE); run {fewer} or "
+        check = f" with its convergence check ({convergence:.3g})" if convergence else ""
+        return sizes, TooLarge((), f"the job is too large: {parts} × {len(speeds)} speeds{check} = {work:.3g}, above "
+                                   f"the limit of {settings.max_job_size:.3g} (TTBI_MAX_JOB_SIZE); run {fewer} or "
                                    f"fewer time steps")
     for size in sizes:
         if problem := _memory_problem(size, settings):
@@ -121,11 +147,12 @@ def plan(case: solver.Case, speeds: list[float], sizes: list[CaseSize]) -> Plan:
     parts = train_cases(case)
     with _building:
         summaries = [cache.summary_of(sub) for _, sub in parts]
-    size = sum(s.dof_steps for s in sizes)
+    size = sum(s.dof_steps for s in sizes) + convergence_work(case, speeds)[0]
+    check = {store.CONVERGENCE: {"runs": None}} if case.analysis.convergence_check else {}
     if not case.several_trains:
-        return Plan(case, speeds, summaries[0], size, 1)
+        return Plan(case, speeds, summaries[0] | check, size, 1)
     summary = {"per_train": [{"name": name, "summary": s} for (name, _), s in zip(parts, summaries)]}
-    return Plan(case, speeds, summary, size, len(parts))
+    return Plan(case, speeds, summary | check, size, len(parts))
 
 
 def _refuse_over_capacity(session: Session, owner: str | None, settings: Settings) -> None:

@@ -24,6 +24,7 @@ from app.service.errors import Refused
 from app.service.jobs import job_or_404
 from solver.case import train_cases
 from solver.post import plots
+from solver.post.convergence import convergence_block, convergence_warnings
 from solver.post.envelope import envelope_document
 from solver.post.report import report_pdf
 from solver.post.workbook import results_xlsx
@@ -58,8 +59,22 @@ def _build(session: Session, job: JobRow) -> dict:
     case = cache.stored_case(job.case_id, lambda: session.get(CaseRow, job.case_id).document)
     stored = store.stored_by_train(session, job)
     if is_envelope(job):
-        return _envelope_document(case, job, stored)
-    return solver.results_document(case, job.summary, [r for _, r in sorted(stored[0].items())])
+        doc = _envelope_document(case, job, stored)
+    else:
+        doc = solver.results_document(case, job.summary, [r for _, r in sorted(stored[0].items())])
+    if (job.summary.get(store.CONVERGENCE) or {}).get("runs") is not None:
+        _add_convergence(doc, case, job, stored, store.stored_refined(session, job))
+    return doc
+
+
+def _add_convergence(doc: dict, case: solver.Case, job: JobRow, stored: list[dict[int, dict]],
+                     refined: dict[str, dict[tuple[int, int], dict]]) -> None:
+    """The convergence block of the job's stored sweep and convergence solves (those stored so far: a change
+    not yet solved is null), and its warnings."""
+    by_run = {(t, j): r for t, results in enumerate(stored) for j, r in results.items()}
+    block = convergence_block(case, job.speeds, by_run, refined)
+    doc["convergence"] = block
+    doc["warnings"] = doc["warnings"] + convergence_warnings(block)
 
 
 def _finished(session: Session, job_id: str, owner: str | None, partial: bool) -> tuple[JobRow, int]:

@@ -173,7 +173,7 @@ def test_an_envelope_block_runs_each_train_and_its_label_names_them(settings):
                                                  "lou2007-table1#1 at speeds 90 to 90 m/s)")
         assert store.block_label(second, job) == "block 1 (lou2007-table1#1 at speeds 91 to 91 m/s)"
         claim = store.claim_block(session, first.id, "t1", "host:1", settings)
-        assert [tuple(t) for t in claim.todo] == [(0, 0, 90.0), (1, 0, 91.0), (2, 1, 90.0)]
+        assert [tuple(t)[:3] for t in claim.todo] == [(0, 0, 90.0), (1, 0, 91.0), (2, 1, 90.0)]
         block_ids = [first.id, second.id]
     for block_id in block_ids:
         assert run_block(settings, block_id, "t1") == "done"  # the claim above, delivered again
