@@ -118,3 +118,16 @@ def test_twenty_jobs_posted_at_once_all_complete_correctly(service):
     for job_id in ids:
         assert service.wait_job(job_id, timeout=120)["status"] == "succeeded"
         assert_same_results(service.results(job_id), expected)
+
+
+def test_a_convergence_check_runs_after_the_sweep_and_matches_the_cli(service):
+    """The case asks for a convergence check: the workers solve the sweep, then (sent by the reaper) the
+    governing speed at Δt/2 and at l/2; the job succeeds with the block ``ttbi sweep`` writes."""
+    case = {**VERIFICATION, "analysis": {**VERIFICATION["analysis"], "convergence_check": True}}
+    speeds = {"start": 90.0, "stop": 96.0, "step": 3.0}
+    job = service.post_job({"case": case, "speeds": speeds})
+    done = service.wait_job(job["id"], timeout=60)
+    assert done["status"] == "succeeded" and done["progress"] == {"done": 3, "total": 3}, done
+    got = service.results(job["id"])
+    assert_same_results(got, reference(case, speeds))  # the convergence block included
+    assert [run["speed"] for run in got["convergence"]["runs"]] == [96.0] and got["convergence"]["passed"]
