@@ -39,6 +39,7 @@ UNITS = {
     "acceleration": DisplayUnit(plots.QUANTITY_LABELS["acceleration"], "m/s²", 1.0),
     "moment": DisplayUnit(plots.QUANTITY_LABELS["moment"], "kN·m", 1e-3),
     "contact": DisplayUnit("wheel–rail contact force", "kN", 1e-3),
+    "running_safety": DisplayUnit("wheel unloading ratio ΔP/P", "–", 1.0),
 }
 
 #: The entries of a monitor's quantity (and of ``contact``) that carry its unit; DMFs are ratios.

@@ -158,11 +158,12 @@ def job_report(session: Session, job_id: str, owner: str | None, partial: bool) 
     return _reports.get(job.id, render) if job.status == SUCCEEDED else render()
 
 
-CONTACT_PLOT = "contact-force-peak"
+#: The plots of no monitor, by the quantity they show.
+OTHER_PLOTS = {plots.CONTACT_FIGURE: "contact", plots.SAFETY_FIGURE: "running_safety"}
 
 
 def _plot_entry(base: str, name: str) -> dict:
-    monitor, quantity, kind = (None, "contact", "peak") if name == CONTACT_PLOT else name.rsplit("-", 2)
+    monitor, quantity, kind = (None, OTHER_PLOTS[name], "peak") if name in OTHER_PLOTS else name.rsplit("-", 2)
     return {"name": name, "monitor": monitor, "quantity": quantity, "kind": kind,
             "png": f"{base}/{name}.png", "svg": f"{base}/{name}.svg"}
 

@@ -16,7 +16,8 @@ max |a|), bending moment N m (sagging positive), DMF dimensionless.
 
 Figure names (:func:`figure_names`): ``<monitor>-<quantity>-dmf`` where the
 monitor has a DMF of that quantity (a static reference), ``<monitor>-<quantity>-peak``
-for every quantity of every monitor, and ``contact-force-peak``.
+for every quantity of every monitor, ``contact-force-peak``, and ``running-safety-peak`` where the document
+has running safety (trains of vehicles with DOFs).
 """
 
 from __future__ import annotations
@@ -231,6 +232,30 @@ def plot_contact(document: dict, ax: Axes | None = None) -> Axes:
     return ax
 
 
+#: The names of the figures that belong to no monitor.
+CONTACT_FIGURE, SAFETY_FIGURE = "contact-force-peak", "running-safety-peak"
+
+
+def plot_running_safety(document: dict, ax: Axes | None = None) -> Axes:
+    """The wheel unloading ratio ΔP/P over the bridges against speed, from the contact force low-pass filtered
+    (as the check reads it) and raw, with the check's limit where the document has the check."""
+    ax = _axes(ax)
+    speeds = _values(document["speeds"])
+    safety = document["running_safety"]
+    cutoff = (safety.get("filter") or {}).get("cutoff_hz")
+    ax.plot(speeds, _values(safety["unloading_ratio"]), marker=".", markersize=3, linewidth=1.2,
+            label="filtered" + (f" at {cutoff:g} Hz" if cutoff else ""))
+    ax.plot(speeds, _values(safety["unloading_ratio_raw"]), marker=".", markersize=2, linewidth=0.8, label="raw")
+    check = next((it for it in (document.get("checks") or {}).get("items", []) if it["id"] == "wheel_unloading"),
+                 None)
+    if check and check.get("limit") is not None:
+        ax.axhline(check["limit"], color="0.3", linewidth=0.8, linestyle="--", label=f"limit {check['limit']:g}")
+    ax.legend(fontsize=8)
+    _title(ax, document.get("case_name", ""), "wheel unloading ratio ΔP/P over the bridges")
+    _finish(ax, "ΔP/P [-]")
+    return ax
+
+
 def _to_kmh(v):
     return v * KMH_PER_MS
 
@@ -269,7 +294,9 @@ def figure_names(document: dict) -> list[str]:
                 names.append(f"{monitor}-{quantity}-dmf")
             names.append(f"{monitor}-{quantity}-peak")
     if document.get("contact"):
-        names.append("contact-force-peak")
+        names.append(CONTACT_FIGURE)
+    if document.get("running_safety"):
+        names.append(SAFETY_FIGURE)
     return names
 
 
@@ -283,8 +310,10 @@ def draw_figure(document: dict, name: str) -> Axes:
     """
     if name not in figure_names(document):
         raise KeyError(f"no figure {name!r} for these results")
-    if name == "contact-force-peak":
+    if name == CONTACT_FIGURE:
         return plot_contact(document)
+    if name == SAFETY_FIGURE:
+        return plot_running_safety(document)
     monitor, quantity, kind = name.rsplit("-", 2)
     return (plot_dmf if kind == "dmf" else plot_peaks)(document, monitor, quantity)
 

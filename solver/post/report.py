@@ -17,7 +17,6 @@ Units: SI as in the results; speeds also in km/h (1 m/s = 3.6 km/h).
 from __future__ import annotations
 
 import io
-import json
 from pathlib import Path
 
 import matplotlib
@@ -257,32 +256,59 @@ def _section_monitors(pdf: _Pdf, document: dict) -> None:
                       w=FIGURE_WIDTH)
             if k % 2 == 1 or k == len(figures) - 1:
                 pdf.set_y(y + FIGURE_WIDTH * 4.0 / 6.4 + 2)
-    if "contact-force-peak" in names:
-        pdf.heading("Wheel–rail contact force", 2)
+    for name, heading in ((plots.CONTACT_FIGURE, "Wheel–rail contact force"),
+                          (plots.SAFETY_FIGURE, "Running safety: wheel unloading")):
+        if name not in names:
+            continue
+        pdf.heading(heading, 2)
+        if name == plots.SAFETY_FIGURE:
+            pdf.rows(_safety_rows(document), widths=(62, 36, 50, 32))
         if pdf.get_y() > 297 - 15 - 58:
             pdf.add_page()
-        pdf.image(io.BytesIO(_figure_png(document, "contact-force-peak")), w=FIGURE_WIDTH)
+        pdf.image(io.BytesIO(_figure_png(document, name)), w=FIGURE_WIDTH)
 
 
-def _flat(block, prefix: str = "") -> list[tuple[str, str]]:
-    """``(path, value)`` of every leaf of a JSON block, lists of numbers shortened."""
-    if isinstance(block, dict):
-        return [row for key, value in block.items() for row in _flat(value, f"{prefix}.{key}" if prefix else key)]
-    if isinstance(block, list) and any(isinstance(v, (dict, list)) for v in block):
-        return [row for k, value in enumerate(block) for row in _flat(value, f"{prefix}[{k}]")]
-    if isinstance(block, list):
-        text = ", ".join(number(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
-                         for v in block[:8])
-        return [(prefix, text + (f", … ({len(block)} values)" if len(block) > 8 else ""))]
-    if isinstance(block, float):
-        return [(prefix, number(block))]
-    return [(prefix, json.dumps(block, ensure_ascii=False) if not isinstance(block, str) else block)]
+def _safety_rows(document: dict) -> list[list[str]]:
+    """The largest unloading ratio (filtered, raw), contact force and contact-loss time, and where."""
+    safety = document["running_safety"]
+    rows = [["quantity", "largest", "at speed", ""]]
+    for key, label, unit in (("unloading_ratio", "unloading ratio ΔP/P, filtered", ""),
+                             ("unloading_ratio_raw", "unloading ratio ΔP/P, raw", ""),
+                             ("max_contact_force", "contact force", " N"),
+                             ("contact_loss_time", "time without contact", " s")):
+        values = safety[key]
+        if all(v is None for v in values):
+            continue
+        i = max((k for k, v in enumerate(values) if v is not None), key=lambda k: values[k])
+        rows.append([label, f"{number(values[i])}{unit}", speed_text(document["speeds"][i]), ""])
+    rows.append(["contact losses over the bridges", str(safety.get("contact_loss_count", 0)), "", ""])
+    return rows
+
+
+def _percent(change: float | None) -> str:
+    return "–" if change is None else f"{100 * change:.3g} %"
+
+
+def _convergence_rows(block: dict) -> list[list[str]]:
+    """Per reported peak: where it governs, its changes with Δt/2 and with the elements halved, the tolerance."""
+    rows = [["peak", "at speed", "change Δt/2", "change l/2", "tolerance", "result"]]
+    for it in block["items"]:
+        what = " ".join(str(w) for w in (it.get("monitor") or "contact", it["quantity"], it["stat"], it.get("train"))
+                        if w)
+        of = " of P" if it["group"] == "contact" else ""
+        rows.append([what, speed_text(it["speed"]), _percent(it["change_dt_half"]), _percent(it["change_l_half"]),
+                     f"{100 * it['tolerance']:g} %{of}", "EXCEEDED" if it["exceeded"] else "within"])
+    return rows
 
 
 def _section_closing(pdf: _Pdf, document: dict) -> None:
     pdf.heading("5 Convergence")
     if "convergence" in document:
-        pdf.rows([["item", "value"], *[[k, v] for k, v in _flat(document["convergence"])]], widths=(90, 90))
+        block = document["convergence"]
+        pdf.paragraph("The governing speeds solved again with " + " and with ".join(block["refinements"].values())
+                      + ": the change of each reported peak (relative; the contact force's over the static wheel "
+                      "load P).")
+        pdf.rows(_convergence_rows(block), widths=(58, 34, 22, 22, 24, 20))
     else:
         pdf.paragraph("No convergence check was run for these results.")
     pdf.heading("6 Warnings")

@@ -167,3 +167,40 @@ def test_envelope_hover_and_checks_name_the_governing_train(service, page):
     expect(page.locator("#checks-table")).to_contain_text("HSLM-A<b>7</b>")
     assert page.locator(".main b").count() == 0
     assert_clean(page)
+
+
+def test_convergence_panel_shows_changes_against_tolerances_and_flags_the_exceeded(service, page):
+    """A job whose case asks for a convergence check (run by the service: the sweep, then the governing speed
+    at Δt/2 and l/2); its results as the service gives them with one change raised above its tolerance, played
+    to the page: a row per reported peak with its speed and changes, the raised one flagged."""
+    case = case_dict("lou2007-verification")
+    case["name"] = "convergence: verification case"
+    case["analysis"]["convergence_check"] = True
+    job = submit_job(service, case, speeds={"start": 90.0, "stop": 96.0, "step": 3.0})
+    assert job["status"] == "succeeded", job
+    doc = service.results(job["id"])
+    assert doc["convergence"]["passed"]
+    raised = copy.deepcopy(doc)
+    item = raised["convergence"]["items"][0]
+    item["change_l_half"], item["exceeded"] = 2.5 * item["tolerance"], True
+    page.route(re.compile(rf"/v1/jobs/{job['id']}/results(\?.*)?$"),
+               lambda route: route.fulfill(status=200, content_type="application/json", body=json.dumps(raised)))
+    page.goto(f"{service.url}/")
+    page.locator(f'#jobs li[data-job-id="{job["id"]}"]').click()
+    expect(page.locator("#convergence")).to_be_visible()
+    rows = page.locator("#convergence-table tr[data-group]")
+    expect(rows).to_have_count(len(doc["convergence"]["items"]))
+    expect(page.locator("#convergence-summary")).to_contain_text("1 beyond the tolerance")
+    expect(page.locator("#convergence-summary")).to_contain_text("governing speeds 96 m/s (345.6 km/h)")
+    first = rows.nth(0).locator("td")
+    expect(first.nth(0)).to_contain_text(f"{item['monitor']} · {item['quantity']} {item['stat']}")
+    expect(first.nth(3)).to_have_text(f"{js_fmt(100 * item['change_l_half'])} %")
+    assert "exceeded" in first.nth(3).get_attribute("class")
+    expect(first.nth(5).locator(".badge.fail")).to_have_text("EXCEEDED")
+    for k, it in enumerate(doc["convergence"]["items"][1:], start=1):
+        cells = rows.nth(k).locator("td")
+        assert float(cells.nth(2).get_attribute("data-value")) == it["change_dt_half"]
+        expect(cells.nth(5).locator(".badge.pass")).to_have_text("within")
+    expect(page.locator('[data-check="wheel_unloading"]')).to_have_count(0)  # the case has no checks
+    expect(page.locator('[data-figure="running-safety-peak"] .js-plotly-plot')).to_have_count(1)
+    assert_clean(page)

@@ -220,7 +220,7 @@ def test_dashboard_config_is_the_servers(service):
     assert cfg["trains"][0]["label"] == "HSLM-A1 (EN 1991-2: 18 coaches of 18 m, axle forces 170 kN)"
     units = {q: (u["unit"], u["scale"]) for q, u in cfg["quantities"].items()}
     assert units == {"displacement": ("mm", 1e3), "acceleration": ("m/s²", 1.0), "moment": ("kN·m", 1e-3),
-                     "contact": ("kN", 1e-3)}
+                     "contact": ("kN", 1e-3), "running_safety": ("–", 1.0)}
     assert cfg["stats"] == plots.STAT_LABELS
     assert [p["name"] for p in cfg["history_panels"]] == list(PANELS)
     assert cfg["history_panels"][0]["y_label"] == "displacement [mm] (downward +)"
@@ -231,11 +231,12 @@ def test_plot_list_is_the_solvers_figure_names(service, job):
     assert r.status_code == 200, r.text
     body = r.json()
     names = plots.figure_names(service.results(job["id"]))
-    assert [p["name"] for p in body["data"]] == names and body["count"] == len(names) == 6
+    assert [p["name"] for p in body["data"]] == names and body["count"] == len(names) == 7
     first = f"/v1/jobs/{job['id']}/plots/bridge_mid-displacement-dmf"
     assert body["data"][0] == {"name": "bridge_mid-displacement-dmf", "monitor": "bridge_mid",
                                "quantity": "displacement", "kind": "dmf", "png": f"{first}.png", "svg": f"{first}.svg"}
-    assert body["data"][-1]["name"] == "contact-force-peak" and body["data"][-1]["quantity"] == "contact"
+    assert body["data"][-2]["name"] == "contact-force-peak" and body["data"][-2]["quantity"] == "contact"
+    assert body["data"][-1]["name"] == "running-safety-peak" and body["data"][-1]["quantity"] == "running_safety"
     for entry in body["data"]:  # each one is drawn
         assert service.client.get(entry["svg"]).status_code == 200
     assert service.client.get("/v1/jobs/0123456789abcdef0123456789abcdef/plots").status_code == 404

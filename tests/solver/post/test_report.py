@@ -72,6 +72,11 @@ def test_the_report_says_what_the_results_say(ex1, ex1_pdf, tmp_path):
     for n in (1, 2, 3):  # (a table cell's two lines are read column by column)
         v = 23.5 * f1 / n
         assert f"{v:.4g} m/s" in text and f"{v * KMH:.4g} km/h" in text
+    # running safety: the largest unloading ratio, filtered and raw, and the losses of contact
+    safety = ex1["running_safety"]
+    assert "Running safety: wheel unloading" in text and "contact losses over the bridges 0" in text
+    assert f"unloading ratio ΔP/P, filtered {number(max(safety['unloading_ratio']))}" in text
+    assert f"unloading ratio ΔP/P, raw {number(max(safety['unloading_ratio_raw']))}" in text
     # code checks: each with its verdict and its speed in m/s and km/h
     for item in ex1["checks"]["items"]:
         assert item["id"].replace("_", " ") in text
@@ -117,11 +122,17 @@ def test_an_envelope_report_names_the_governing_trains(envelope, tmp_path):
 
 def test_a_convergence_block_is_rendered(envelope, tmp_path):
     document = copy.deepcopy(envelope)
-    document["convergence"] = {"tolerance": {"bridge": 0.005}, "items": [
-        {"monitor": "midspan", "quantity": "displacement", "speed": 96.0, "change_dt_half": 0.0012}]}
+    document["convergence"] = {
+        "tolerance": {"bridge": 0.005}, "refinements": {"dt_half": "Δt/2", "l_half": "elements halved"}, "runs": [],
+        "passed": False, "items": [
+            {"group": "bridge", "monitor": "midspan", "quantity": "displacement", "stat": "max", "speed": 96.0,
+             "change_dt_half": 0.0012, "change_l_half": 0.0071, "tolerance": 0.005, "exceeded": True},
+            {"group": "contact", "monitor": None, "quantity": "contact_force", "stat": "min", "speed": 90.0,
+             "change_dt_half": 0.01, "change_l_half": None, "tolerance": 0.03, "exceeded": False}]}
     text = one_line(pdf_text(report_pdf(document), tmp_path))
-    assert "tolerance.bridge 0.005" in text
-    assert "items[0].change_dt_half 0.0012" in text and "items[0].monitor midspan" in text
+    assert "solved again with Δt/2 and with elements halved" in text
+    assert "midspan displacement max 96 m/s" in text and "0.12 % 0.71 % 0.5 % EXCEEDED" in text
+    assert "contact contact_force min 90 m/s" in text and "1% – 3 % of P within" in text
 
 
 def test_results_without_a_case_need_one(envelope, tmp_path):

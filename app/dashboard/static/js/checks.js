@@ -9,6 +9,7 @@ const CHECK_NAMES = {
   deck_acceleration: "deck acceleration", deck_deflection: "deck deflection",
   dynamic_enhancement_displacement: "dynamic enhancement φ′dyn, displacement",
   dynamic_enhancement_moment: "dynamic enhancement φ′dyn, moment", car_body_acceleration: "car-body acceleration",
+  wheel_unloading: "wheel unloading ΔP/P", contact_loss: "loss of wheel–rail contact",
 };
 const CHECK_BADGES = { pass: "PASS", fail: "FAIL", not_applicable: "not applicable", reported: "reported",
                        not_evaluated: "not evaluated" };

@@ -7,6 +7,7 @@ import { api } from "./api.js";
 import { quantity } from "./config.js";
 import { theTrain, trainForm } from "./caseform.js";
 import { renderChecks } from "./checks.js";
+import { renderConvergence } from "./convergence.js";
 import { caseName, documentOf, ensureCase, figuresOf, partialQuery, progressText } from "./data.js";
 import { fmt, kmh, shortId, speedRangeText, when } from "./format.js";
 import { COLORS, SPEED_HOVER, hasNumbers, line, paddedRange, plain, purge, scaled, speedPlot } from "./plots.js";
@@ -59,6 +60,18 @@ function figureData(doc, figure) {
              { hovertemplate: hover("min", q.unit) }),
         line("max over the wheels", x, scaled(c.max_force, q.scale), COLORS[1],
              { hovertemplate: hover("max", q.unit) }),
+      ],
+    };
+  }
+  if (figure.quantity === "running_safety") {
+    const r = doc.running_safety;
+    const cutoff = r.filter && Number.isFinite(r.filter.cutoff_hz) ? ` at ${fmt(r.filter.cutoff_hz)} Hz` : "";
+    return {
+      title: `${q.label} over the bridges`, yTitle: "ΔP/P [–]",
+      note: `filtered: the contact force low-pass filtered${cutoff}, as the check reads it`,
+      traces: [
+        line(`filtered${cutoff}`, x, r.unloading_ratio, COLORS[0], byTrain(r, "unloading_ratio", "ΔP/P", "")),
+        line("raw", x, r.unloading_ratio_raw, COLORS[1], byTrain(r, "unloading_ratio_raw", "ΔP/P raw", "")),
       ],
     };
   }
@@ -318,6 +331,7 @@ export async function refreshSelected() {
   renderResonance(job, doc);
   renderWarnings(doc);
   renderChecks(doc);
+  renderConvergence(doc);
   if (doc && list) {
     renderMonitorFilter(doc);
     drawFigures(job, doc, list);
