@@ -3,7 +3,8 @@
 Sheets:
 
 * ``summary`` — case name, software version, case SHA-256, bridge frequencies, the code checks (speeds in
-  m/s and km/h) and the warnings;
+  m/s and km/h), the convergence check's changes against their tolerances (where one was run) and the
+  warnings;
 * ``results`` — one row per speed, one column per per-speed list (the CSV's columns, units in the headers,
   speed also in km/h); for a case over several trains this sheet is the envelope, with per statistic a
   column naming the governing train,
@@ -80,12 +81,19 @@ def _summary(sheet: Worksheet, document: dict) -> None:
                   None if it["speed"] is None else it["speed"] * KMH_PER_MS, it["monitor"], it.get("train"),
                   it["status"]]
                  for it in checks["items"]]
+    convergence = document.get("convergence")
+    if convergence:
+        rows += [[], ["convergence", "monitor", "quantity", "stat", "speed [m/s]", "train", "change Δt/2 [-]",
+                      "change l/2 [-]", "tolerance [-]", "exceeded"]]
+        rows += [[it["group"], it["monitor"], it["quantity"], it["stat"], it["speed"], it.get("train"),
+                  it["change_dt_half"], it["change_l_half"], it["tolerance"], it["exceeded"]]
+                 for it in convergence["items"]]
     if document["warnings"]:
         rows += [[], ["warnings"], *[[w] for w in document["warnings"]]]
     for row in rows:
         sheet.append(row)
     for row in sheet.iter_rows():
-        if row and row[0].value in ("case", "bridge", "check", "warnings"):
+        if row and row[0].value in ("case", "bridge", "check", "convergence", "warnings"):
             for cell in row:
                 cell.font = BOLD
     sheet.column_dimensions["A"].width = 34

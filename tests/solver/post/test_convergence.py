@@ -1,9 +1,11 @@
 """Convergence (solver.case.refine, solver.post.convergence): the refined cases, the governing speeds, and the
 convergence block of a case that is converged and of one that is not; ttbi sweep --check-convergence."""
 
+import io
 import json
 
 import jsonschema
+import openpyxl
 import pytest
 from conftest import case_dict
 
@@ -12,6 +14,7 @@ from solver.case.refine import refined_case
 from solver.case.size import time_grid
 from solver.post.convergence import TOLERANCE, convergence_cases, governing_runs
 from solver.post.results import results_schema
+from solver.post.workbook import results_xlsx
 from ttbi.cli import main
 
 
@@ -70,6 +73,16 @@ def test_a_converged_case_has_small_changes_and_no_warning():
     assert displacement["change_dt_half"] < 2e-4 and displacement["change_l_half"] < 2e-4
     assert displacement["tolerance"] == TOLERANCE["bridge"] == 0.005
     assert max(max(it["change_dt_half"], it["change_l_half"]) for it in block["items"]) < 0.004
+    book = openpyxl.load_workbook(io.BytesIO(results_xlsx(doc)))  # the workbook lists the changes
+    rows = [[c.value for c in row] for row in book["summary"].iter_rows()]
+    head = next(i for i, row in enumerate(rows) if row[0] == "convergence")
+    got = rows[head + 1:head + 1 + len(block["items"])]
+    assert [(r[1], r[2], r[3], r[9]) for r in got] == [(it["monitor"], it["quantity"], it["stat"], False)
+                                                       for it in block["items"]]
+    assert [(r[4], r[6], r[7]) for r in got] == [pytest.approx((it["speed"], it["change_dt_half"], it["change_l_half"]),
+                                                               rel=1e-12) for it in block["items"]]
+    header = [c.value for c in book["results"][1]]
+    assert "running_safety.unloading_ratio [-]" in header
 
 
 def test_example_1_rail_and_contact_are_not_converged_at_the_papers_mesh(tmp_path, capsys):
