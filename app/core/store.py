@@ -179,7 +179,12 @@ def finish_if_complete(session: Session, job_id: str) -> bool:
         return False
     if CONVERGENCE in job.summary:
         if job.summary[CONVERGENCE].get("runs") is None:
-            add_convergence_blocks(session, job)
+            # one transaction plans them: the job's row locked (PostgreSQL; SQLite's write transaction excludes
+            # every other writer already) and read again
+            session.execute(select(JobRow.id).where(JobRow.id == job_id).with_for_update())
+            session.refresh(job)
+            if job.summary[CONVERGENCE].get("runs") is None:
+                add_convergence_blocks(session, job)
         wanted = len(REFINEMENTS) * len(job.summary[CONVERGENCE]["runs"])
         stored = session.scalar(select(func.count()).select_from(SpeedResultRow).where(
             SpeedResultRow.job_id == job_id, SpeedResultRow.speed_index >= job.total))

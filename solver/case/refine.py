@@ -33,4 +33,6 @@ def refined_case(case: Case, time: int = 2, space: int = 2) -> Case:
         analysis["dt_max"] /= time
     analysis["convergence_check"] = False
     mesh["element_length"] /= space
+    if mesh.get("rail_element_length"):  # a rail mesh of its own, where the case gives one
+        mesh["rail_element_length"] /= space
     return parse_case(document)

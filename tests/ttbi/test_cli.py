@@ -116,7 +116,7 @@ def sweep(tmp_path_factory):
 
 
 FIGURES = ["bridge_mid-displacement-dmf", "bridge_mid-displacement-peak", "bridge_mid-acceleration-peak",
-           "bridge_mid-moment-dmf", "bridge_mid-moment-peak", "contact-force-peak"]
+           "bridge_mid-moment-dmf", "bridge_mid-moment-peak", "contact-force-peak", "running-safety-peak"]
 
 
 def test_sweep_writes_results_json(sweep):

@@ -126,3 +126,23 @@ def test_unloading_check_fails_below_its_limit_and_moving_forces_have_no_running
         item = next(it for it in doc["checks"]["items"] if it["id"] == check_id)
         assert item["status"] == "not_applicable" and "moving forces" in item["reason"]
     assert "running_safety" not in results_csv(doc)
+
+
+def test_an_envelope_takes_the_running_safety_of_the_trains_that_have_it():
+    """Full vehicles and moving forces over the verification span: the envelope's running safety is the full
+    vehicles' (the moving forces have none), named as the governing train, and its check reads it."""
+    d = case_dict("lou2007-verification")
+    d.pop("train"), d.pop("vehicle")
+    d["trains"] = [{"library": "lou2007-table1", "model": model} for model in ("full", "moving_force")]
+    d["analysis"]["time_steps"] = 300
+    d["checks"] = {"design_speed": 90.0}
+    doc = run_sweep(parse_case(d), speeds=[90.0, 96.0])
+    jsonschema.validate(doc, results_schema())
+    full, forces = doc["per_train"]["lou2007-table1"], doc["per_train"]["lou2007-table1#1"]
+    assert forces["running_safety"] is None and full["running_safety"] is not None
+    safety = doc["running_safety"]
+    for key in ("unloading_ratio", "unloading_ratio_raw", "max_contact_force", "contact_loss_time"):
+        assert safety[key] == full["running_safety"][key]
+    assert safety["governing_train"]["unloading_ratio"] == ["lou2007-table1"] * 2
+    item = next(it for it in doc["checks"]["items"] if it["id"] == "wheel_unloading")
+    assert item["value"] == max(safety["unloading_ratio"]) and item["train"] == "lou2007-table1"
