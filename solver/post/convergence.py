@@ -146,9 +146,16 @@ def convergence_block(case: Case, speeds: list[float], results: dict[Run, dict],
             "passed": not any(it["exceeded"] for it in items)}
 
 
+#: A Δt/2 solve whose step is above this fraction of the sweep's was not refined in time.
+HALF_STEP = 0.51
+
+
 def convergence_warnings(block: dict) -> list[str]:
-    """One warning per peak whose change exceeds its tolerance."""
-    out = []
+    """One warning per peak whose change exceeds its tolerance, and one per run whose Δt/2 solve was not
+    refined (a time-step rule of the case that governs both)."""
+    out = [f"convergence check: the Δt/2 solve at {run['speed']:g} m/s ran at Δt = {run['dt_half']:.4g} s, not "
+           f"half of {run['dt']:.4g} s: its changes do not measure the time step"
+           for run in block["runs"] if "dt_half" in run and run["dt_half"] > HALF_STEP * run["dt"]]
     for it in block["items"]:
         if not it["exceeded"]:
             continue

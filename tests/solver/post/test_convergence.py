@@ -12,7 +12,7 @@ from conftest import case_dict
 from solver import CaseError, parse_case, run_sweep
 from solver.case.refine import refined_case
 from solver.case.size import time_grid
-from solver.post.convergence import TOLERANCE, convergence_cases, governing_runs
+from solver.post.convergence import TOLERANCE, convergence_cases, convergence_warnings, governing_runs
 from solver.post.results import results_schema
 from solver.post.workbook import results_xlsx
 from ttbi.cli import main
@@ -119,3 +119,10 @@ def test_governing_runs_are_the_speeds_of_the_peaks_deduplicated():
     assert governing_runs(case, results) == [(0, 0), (0, 1), (0, 2)]
     results = {run: dict(r, running_safety=None) for run, r in results.items()}  # moving forces: no contact peaks
     assert governing_runs(case, results) == [(0, 1)]
+
+
+def test_a_time_step_solve_that_was_not_refined_is_said_so():
+    block = {"items": [], "runs": [{"speed": 104.0, "dt": 5.15e-4, "dt_half": 5.15e-4},
+                                   {"speed": 60.0, "dt": 1e-3, "dt_half": 5.0e-4}]}
+    assert convergence_warnings(block) == ["convergence check: the Δt/2 solve at 104 m/s ran at Δt = 0.000515 s, "
+                                           "not half of 0.000515 s: its changes do not measure the time step"]
