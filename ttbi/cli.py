@@ -215,6 +215,16 @@ def summary_lines(document: dict) -> list[str]:
                          f"({block['governing_train']['max'][i]})")
     if "checks" in document:
         lines += [f"check {line}" for line in check_lines(document["checks"])]
+    if safety := document.get("running_safety"):
+        ratios = safety["unloading_ratio"]
+        if any(r is not None for r in ratios):
+            i = max((k for k, r in enumerate(ratios) if r is not None), key=lambda k: ratios[k])
+            lost = max((t for t in safety["contact_loss_time"] if t is not None), default=0.0)
+            raw = max(r for r in safety["unloading_ratio_raw"] if r is not None)
+            lines.append(f"running safety: largest wheel unloading ΔP/P = {ratios[i]:.3g} at "
+                         f"{document['speeds'][i]:g} m/s (raw {raw:.3g}); "
+                         f"{safety['contact_loss_count']} contact losses over the bridges"
+                         + (f", at most {lost:.3g} s at a speed" if lost else ""))
     if "convergence" in document:
         block = document["convergence"]
         exceeded = sum(it["exceeded"] for it in block["items"])

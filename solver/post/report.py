@@ -23,7 +23,7 @@ import matplotlib
 from fpdf import FPDF
 from fpdf.fonts import FontFace
 
-from solver.case import Case, parse_case, train_cases
+from solver.case import Case, parse_case, train_cases, upgrade_stored_case
 from solver.case.base import KMH_PER_MS
 from solver.model.trains import characteristic_length, resonance_speeds
 from solver.post import plots
@@ -320,7 +320,9 @@ def _section_closing(pdf: _Pdf, document: dict) -> None:
 
 
 def report_case(document: dict, case_document: dict | None = None) -> Case:
-    """The case of a results document (or ``case_document`` where given), parsed.
+    """The case of a results document (or ``case_document`` where given), parsed as it was run
+    (:func:`solver.case.upgrade_stored_case`: the case of results written before a change of the case schema
+    keeps its meaning).
 
     Raises
     ------
@@ -331,7 +333,7 @@ def report_case(document: dict, case_document: dict | None = None) -> Case:
     if data is None:
         raise ReportError("the results document carries no case (written by an older ttbi): give the case too")
     try:
-        return parse_case(data)
+        return parse_case(upgrade_stored_case(data))
     except ValueError as exc:
         raise ReportError(f"the case of the results is not valid: {exc}") from None
 

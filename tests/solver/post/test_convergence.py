@@ -106,6 +106,9 @@ def test_example_1_rail_and_contact_are_not_converged_at_the_papers_mesh(tmp_pat
     assert not doc["convergence"]["passed"]
     assert any(w.startswith("not converged: rail_mid displacement max at 104 m/s") for w in doc["warnings"])
     assert "beyond their tolerance" in out.out and "not converged: contact" in out.err
+    ratio = doc["running_safety"]["unloading_ratio"][0]
+    assert f"running safety: largest wheel unloading ΔP/P = {ratio:.3g} at 104 m/s" in out.out
+    assert "0 contact losses over the bridges" in out.out
 
 
 def test_governing_runs_are_the_speeds_of_the_peaks_deduplicated():
