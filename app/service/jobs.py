@@ -120,7 +120,11 @@ def check_size(case: solver.Case, speeds: list[float], settings: Settings) -> tu
     from the case alone: nothing is built) and why it is over the limits (None if it is not).  A convergence
     check (:func:`convergence_work`) counts with the job's work and memory."""
     sizes = [size_of_case(sub, speeds) for _, sub in train_cases(case)]
-    convergence, convergence_memory = convergence_work(case, speeds)
+    try:
+        convergence, convergence_memory = convergence_work(case, speeds)
+    except solver.CaseError as exc:  # the refined case breaks a limit of the schema (e.g. its time steps)
+        return sizes, TooLarge(("analysis", "convergence_check"),
+                               f"the convergence check cannot refine this case: {exc}")
     work = sum(s.dof_steps for s in sizes) + convergence
     if convergence_memory > settings.max_memory_bytes:
         return sizes, TooLarge(("analysis", "convergence_check"), f"the convergence check needs too much memory: a "

@@ -81,3 +81,9 @@ def test_a_convergence_check_too_large_for_the_limits_is_refused_by_its_field(se
     assert problem is not None and "with its convergence check" in problem.msg
     plain = solver.parse_case(VERIFICATION)
     assert check_size(plain, SPEEDS, small)[1] is None
+    d = copy.deepcopy(VERIFICATION)
+    d["analysis"].update(convergence_check=True, time_steps=600_000)  # Δt/2 would need 1 200 000 steps
+    _, problem = check_size(solver.parse_case(d), SPEEDS[:1], settings.model_copy(update={"max_job_size": 1e15,
+                                                                                         "max_memory_bytes": 1e15}))
+    assert problem.field == ("analysis", "convergence_check") and "cannot refine" in problem.msg
+    assert "$.analysis.time_steps" in problem.msg
