@@ -98,6 +98,9 @@ def test_example_1_unloading_equals_p_minus_the_smallest_force_over_the_bridges(
         assert safety["max_contact_force"][i] == doc["contact"]["max_force"][i]
         assert 0 < safety["unloading_ratio"][i] < safety["unloading_ratio_raw"][i]
     assert safety["contact_loss_time"] == [0.0, 0.0] and safety["contact_losses"] == []
+    # at 60 m/s (docs/theory.md): 0.098 raw, a tenth of it filtered (the raw force carries the mesh's jumps)
+    assert safety["unloading_ratio_raw"][0] == pytest.approx(0.09796, rel=1e-3)
+    assert safety["unloading_ratio"][0] == pytest.approx(0.00951, rel=1e-2)
     header = results_csv(doc).splitlines()[0].split(",")
     assert "running_safety.unloading_ratio [-]" in header and "running_safety.contact_loss_time [s]" in header
     unloading = next(it for it in doc["checks"]["items"] if it["id"] == "wheel_unloading")
