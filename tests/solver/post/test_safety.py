@@ -18,10 +18,10 @@ from solver.sweep import solve_history
 BRIDGES = (24.0, 114.0)  # Example 1: 24 m approach, 3 × 30 m
 
 
-def _history(force) -> tuple[Measurements, object]:
-    """Example 1's train at 50 m/s over 3 s (Δt = 1 ms), every wheel at its static load P_h but where
-    ``force(t, x, h, P)`` says otherwise."""
-    vehicles = build_vehicles(parse_case(case_dict("lou2007-ex1-full")))
+def _history(force, case: dict | None = None) -> tuple[Measurements, object]:
+    """Example 1's train (or ``case``'s) at 50 m/s over 3 s (Δt = 1 ms), every wheel at its static load P_h but
+    where ``force(t, x, h, P)`` says otherwise."""
+    vehicles = build_vehicles(parse_case(case or case_dict("lou2007-ex1-full")))
     time = np.arange(0, 3.0, 1e-3)
     x = 50.0 * time[:, None] + vehicles.offset[None, :]
     contact = np.where((x >= 0) & (x <= 138.0), vehicles.load[None, :], np.nan)
@@ -70,6 +70,25 @@ def test_a_contact_loss_over_a_bridge_is_reported_with_wheel_place_and_duration(
     assert longest["x"] == pytest.approx(60.0, abs=0.05) and longest["duration"] == pytest.approx(0.030, abs=1.01e-3)
     assert shorter["wheel"] == 0 and shorter["x"] == pytest.approx(100.0, abs=0.05)
     assert out["unloading_ratio_raw"] == pytest.approx(1 + 1 / vehicles.load[5], rel=1e-12)
+
+
+def test_each_wheel_is_unloaded_from_its_own_static_load():
+    """L1 = 8 m, L2 = 9.5 m: the rear bogie's wheels carry P_r = (m_w + m_t/2 + m_c/2 · L2/(L1+L2)) g, the front
+    bogie's P_f with L1 in place of L2 (eq. 28).  Every wheel at the same force R = 0.9 (P_r + P_f)/2 is unloaded
+    by (P_r − R)/P_r on the heavier rear bogie: one P for all would give (P̄ − R)/P̄ = 0.1."""
+    d = case_dict("lou2007-ex1-full")
+    d["vehicle"]["geometry"].update(L1=8.0, L2=9.5)
+    vehicles = build_vehicles(parse_case(d))
+    g, v = 9.81, d["vehicle"]
+    m_w, m_t, m_c = v["wheelset"]["mass"], v["bogie"]["mass"], v["car_body"]["mass"]
+    P_r, P_f = ((m_w + m_t / 2 + m_c / 2 * L / 17.5) * g for L in (9.5, 8.0))
+    assert sorted(set(np.round(vehicles.load, 3))) == pytest.approx(sorted((P_f, P_r)), rel=1e-8)
+    R = 0.9 * (P_r + P_f) / 2
+    m, vehicles = _history(lambda t, x, h, P: R + 0 * t, d)
+    out = running_safety(m, vehicles, *BRIDGES)
+    assert out["unloading_ratio_raw"] == pytest.approx((P_r - R) / P_r, rel=1e-12)
+    assert out["unloading_ratio"] == pytest.approx((P_r - R) / P_r, rel=1e-9)  # a constant passes the filter
+    assert out["unloading_ratio"] > 0.1 + 1e-3
 
 
 @pytest.fixture(scope="module")
