@@ -48,7 +48,7 @@ def test_the_figures_and_trains_offered_are_the_servers(service, job, page):
     open_job(page, service, job["id"])
     served = [p["name"] for p in service.client.get(f"/v1/jobs/{job['id']}/plots").json()["data"]]
     offered = page.eval_on_selector_all("#plots [data-figure]", "cards => cards.map(c => c.dataset.figure)")
-    assert offered == served and len(served) == 6
+    assert offered == served and len(served) == 7 and served[-1] == "running-safety-peak"
 
     trains = [t["name"] for t in service.client.get("/dashboard/config.json").json()["trains"]]
     case = json.loads(page.input_value("#case-json"))
