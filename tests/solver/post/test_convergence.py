@@ -129,3 +129,26 @@ def test_a_time_step_solve_that_was_not_refined_is_said_so():
                                    {"speed": 60.0, "dt": 1e-3, "dt_half": 5.0e-4}]}
     assert convergence_warnings(block) == ["convergence check: the Δt/2 solve at 104 m/s ran at Δt = 0.000515 s, "
                                            "not half of 0.000515 s: its changes do not measure the time step"]
+
+
+def test_an_envelope_checks_each_peak_in_the_train_that_governs_it():
+    """Full vehicles and moving forces on the verification span: each peak is solved again in the train (and at
+    the speed) where the envelope's value comes from, and names it; the contact peaks come from the full
+    vehicles (moving forces carry their load exactly)."""
+    d = case_dict("lou2007-verification")
+    d.pop("train"), d.pop("vehicle")
+    d["trains"] = [{"library": "lou2007-table1", "model": model} for model in ("full", "moving_force")]
+    d["analysis"]["time_steps"] = 300
+    doc = run_sweep(parse_case(d), speeds=[90.0, 96.0], check_convergence=True)
+    jsonschema.validate(doc, results_schema())
+    block = doc["convergence"]
+    for it in block["items"]:
+        per_train = doc["per_train"][it["train"]]
+        j = per_train["speeds"].index(it["speed"])
+        if it["group"] == "contact":
+            assert it["train"] == "lou2007-table1"
+            assert it["value"] == per_train["contact"][f"{it['stat']}_force"][j]
+        else:
+            assert it["value"] == per_train["monitors"][it["monitor"]][it["quantity"]][it["stat"]][j]
+    assert {run["train"] for run in block["runs"]} <= {"lou2007-table1", "lou2007-table1#1"}
+    assert all(it["change_dt_half"] is not None and it["change_l_half"] is not None for it in block["items"])
