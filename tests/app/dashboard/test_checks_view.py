@@ -186,6 +186,11 @@ def test_convergence_panel_shows_changes_against_tolerances_and_flags_the_exceed
     page.route(re.compile(rf"/v1/jobs/{job['id']}/results(\?.*)?$"),
                lambda route: route.fulfill(status=200, content_type="application/json", body=json.dumps(raised)))
     page.goto(f"{service.url}/")
+    page.wait_for_function("() => document.querySelectorAll('#example option').length > 5")
+    page.select_option("#f-analysis-convergence_check", "true")  # the form asks for it, the JSON says so
+    assert json.loads(page.input_value("#case-json"))["analysis"]["convergence_check"] is True
+    page.select_option("#f-analysis-convergence_check", "")
+    assert "convergence_check" not in json.loads(page.input_value("#case-json"))["analysis"]
     page.locator(f'#jobs li[data-job-id="{job["id"]}"]').click()
     expect(page.locator("#convergence")).to_be_visible()
     rows = page.locator("#convergence-table tr[data-group]")

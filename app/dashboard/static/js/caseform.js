@@ -45,6 +45,10 @@ function formGroups(caseDoc) {
           title: "equal time steps over the passage of the train (the paper: 2000)" },
         { path: ["mesh", "element_length"], label: "element length", unit: "m", type: NUMBER,
           title: "length of every rail and bridge element; it must divide every span" },
+        { path: ["analysis", "convergence_check"], label: "convergence check", type: SELECT, optional: true,
+          bool: true, options: [["", "no"], ["true", "yes: Δt/2 and l/2 at the governing speeds"]],
+          title: "solve the speeds of the reported peaks again with half the time step and with half the element " +
+                 "length, and report the change of each peak against its tolerance" },
       ],
     },
   ];
@@ -136,6 +140,7 @@ function setPath(obj, path, value) {
 }
 
 function shownValue(field, value) {
+  if (field.bool) return value === true ? "true" : "";
   if (value === undefined || value === null) return "";
   if (field.type === LIST) return Array.isArray(value) ? value.join(", ") : String(value);
   return String(value);
@@ -146,6 +151,7 @@ function shownValue(field, value) {
 function parsedValue(field, text) {
   const t = text.trim();
   const number = (s) => (s !== "" && Number.isFinite(Number(s)) ? Number(s) : s);
+  if (field.bool) return text === "true";
   if (field.type === TEXT || field.type === SELECT) return text;
   if (field.type === LIST) return t === "" ? [] : t.split(/[,;\s]+/).filter(Boolean).map(number);
   return number(t);
