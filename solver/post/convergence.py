@@ -133,15 +133,13 @@ def convergence_block(case: Case, speeds: list[float], results: dict[Run, dict],
         items.append(item)
     runs = []
     for run in governing_runs(case, results):
-        entry = {"speed": speeds[run[1]], "dt": results[run]["dt"]}
+        entry = {"speed": speeds[run[1]], "dt": results[run]["dt"], "element_length": case.mesh.element_length,
+                 "element_length_half": case.mesh.element_length / REFINEMENTS["l_half"][1]}
         if named:
             entry["train"] = subs[run[0]][0]
         if (fine := refined.get("dt_half", {}).get(run)) is not None:
             entry["dt_half"] = fine["dt"]
         runs.append(entry)
-    for entry in runs:
-        entry.update(element_length=case.mesh.element_length,
-                     element_length_half=case.mesh.element_length / REFINEMENTS["l_half"][1])
     return {"tolerance": dict(TOLERANCE), "refinements": dict(REFINEMENT_TEXT), "runs": runs, "items": items,
             "passed": not any(it["exceeded"] for it in items)}
 
