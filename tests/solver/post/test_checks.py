@@ -7,13 +7,17 @@ import pytest
 import scipy.signal
 from conftest import case_dict
 
-from solver import CaseError, parse_case, run_sweep
+from solver import CaseError, build_model, case_summary, parse_case, results_document, run_sweep
 from solver.model.modes import filter_cutoff_hz
 from solver.post.checks import COMFORT_LIMIT, DECK_ACCELERATION_LIMIT, evaluate_checks, summary_lines
 from solver.post.results import results_schema
 from solver.post.signal import butterworth_sos, lowpass, sosfiltfilt
 
 SCHEMA = results_schema()
+
+
+def by_id(checks: dict, check_id: str) -> dict:
+    return next(it for it in checks["items"] if it["id"] == check_id)
 
 
 def test_lowpass_removes_a_sine_above_the_cutoff_and_keeps_one_below():
@@ -131,7 +135,7 @@ def test_a_check_fails_when_its_limit_is_below_the_value(checked):
     direct = parse_case(_verification({"design_speed": 70.0, "track": "direct_fastening"}))
     assert evaluate_checks(direct, doc)["items"][0]["limit"] == 5.0
     lines = summary_lines(evaluate_checks(tight, doc))
-    assert len(lines) == 5 and lines[0].startswith("deck_acceleration:")
+    assert len(lines) == 7 and lines[0].startswith("deck_acceleration:")
     assert lines[0].endswith("fail [EN 1990 A2.4.4.2.1(4)P]")
 
 
@@ -148,7 +152,7 @@ def test_car_body_comfort_with_real_vehicles_and_not_with_moving_forces():
     d["analysis"]["speeds"] = {"start": 60.0, "stop": 80.0, "step": 20.0}
     d["checks"] = {"design_speed": 70.0, "comfort": "good"}
     doc = run_sweep(parse_case(d))
-    item = doc["checks"]["items"][-1]
+    item = by_id(doc["checks"], "car_body_acceleration")
     vehicle = {n: e for n, e in doc["monitors"].items() if e["on"] == "vehicle"}
     assert vehicle and item["limit"] == COMFORT_LIMIT["good"] == 1.3
     best = max((e["acceleration"]["max_abs"][i], n, i) for n, e in vehicle.items() for i in range(2))
@@ -157,7 +161,7 @@ def test_car_body_comfort_with_real_vehicles_and_not_with_moving_forces():
     d["vehicle"]["model"] = "moving_force"
     d["monitors"] = [m for m in d["monitors"] if m["on"] != "vehicle"]
     doc = run_sweep(parse_case(d))
-    item = doc["checks"]["items"][-1]
+    item = by_id(doc["checks"], "car_body_acceleration")
     assert item["status"] == "not_applicable" and "moving forces" in item["reason"]
 
 
@@ -181,3 +185,12 @@ def test_old_cases_give_identical_numbers_with_the_filter_added():
         for key in ("checks", "case", "case_sha256"):
             document.pop(key, None)
     assert plain == with_checks
+
+
+def test_partial_results_with_no_speed_yet_leave_the_checks_not_evaluated():
+    """A job cancelled before its first speed is stored still has a results document (``?partial=true``)."""
+    case = parse_case(case_dict("ave-20m-simple-span"))
+    document = results_document(case, case_summary(build_model(case)), [])
+    statuses = {item["id"]: item["status"] for item in document["checks"]["items"]}
+    assert statuses["deck_acceleration"] == statuses["deck_deflection"] == "not_evaluated"
+    assert document["checks"]["speeds_checked"] == 0
