@@ -161,7 +161,7 @@ def static_reference(model: Model) -> dict:
     x_lead = np.arange(n_pos) * dx
     motion = Motion(1.0, 0.0)  # x_lead = t: the positions stand in for time
     veh = model.vehicles
-    shapes, element = wheel_shapes_over_time(x_lead, veh.offset, model.l, model.running_dofs.shape[0])
+    shapes, element = wheel_shapes_over_time(x_lead, model.running_offset, model.l_run, model.running_dofs.shape[0])
     # F[:, k] = Σ_h P_h N_hᵀ with the train at position k; fixed DOFs collect in a spare last row
     rows = np.where(model.running_dofs >= 0, model.running_dofs, model.n_structure)[np.maximum(element, 0)]
     loads = np.where(element >= 0, veh.load, 0.0)[:, :, None] * shapes[:, :, 0, :]

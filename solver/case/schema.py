@@ -231,7 +231,11 @@ NO_CONTROL_CHARACTERS = r"^[^\x00-\x1f\x7f]*$"
 class Mesh(Strict):
     """The finite-element mesh of rail and decks."""
 
-    element_length: float = positive("m", "Length l of every rail and bridge element")
+    element_length: float = positive("m", "Length l of every bridge element (and of the rail's under the paper "
+                                          "preset)")
+    rail_element_length: float | None = Field(default=None, gt=0, description=(
+        "Length l_r of every rail element, dividing element_length; default the largest element_length/n with "
+        "β_r·l_r ≤ 0.35, β_r = (k_rb/(4 E_r I_r))^¼ (the paper preset: element_length) [m]"))
 
 
 class SpeedRange(Strict):
@@ -309,6 +313,9 @@ class Analysis(Strict):
     integrator: Integrator = Field(default_factory=lambda: WilsonTheta(method="wilson_theta"), description=(
         "The time integrator: Wilson-θ or Newmark-β; default Wilson-θ with θ = 1.4 (the paper's)"))
     free_vibration_time: float = Field(default=0.0, ge=0, description="Free vibration after the train has left [s]")
+    force_time_steps: bool = Field(default=False, description=(
+        "Keep the case's time steps even where the time-step rule of the contact model asks for more (a warning "
+        "says so); the paper preset always keeps them"))
     solution: Literal["finite_element", "modal", "auto"] = Field(default="finite_element", description=(
         "finite_element (the default); modal: the exact-in-time modal path for moving forces on simply supported "
         "decks without track (solver.solve.modal); auto: modal where it applies, finite elements elsewhere"))
@@ -413,6 +420,28 @@ class VehicleMonitor(Strict):
 Monitor = Annotated[BridgeMonitor | RailMonitor | VehicleMonitor, Field(discriminator="on")]
 
 
+class RigidContact(Strict):
+    """The paper's contact: every wheel follows the rail (no separation); its contact force is recovered from
+    the wheelset's equation."""
+
+    model: Literal["rigid"] = Field(description="The form tag: rigid")
+
+
+class HertzContact(Strict):
+    """Each wheelset on its own DOF, on two Hertzian springs R = ((δ0 + y_w − w − r)₊ / G)^{3/2} per wheel
+    (G = 4.57 R_w^−0.149 × 10⁻⁸ m/N^{2/3}, δ0 the static compression under P_h/2), with separation."""
+
+    model: Literal["hertz"] = Field(description="The form tag: hertz")
+    wheel_radius: float = Field(default=0.43, gt=0.1, le=1.0, description="Wheel radius R_w [m]")
+
+
+Contact = Annotated[RigidContact | HertzContact, Field(discriminator="model")]
+
+#: What ``"preset": "paper"`` means: the model of Lou, Yu & Zeng (2007) as the paper solved it.
+PAPER_PRESET = ("rigid contact (wheels follow the rail), rail elements = deck elements, the wheels enter the "
+                "modelled track at x = 0 from rest off it, the case's time steps as given")
+
+
 class Checks(Strict):
     """Code checks over the speeds up to 1.2 × ``design_speed`` (EN 1991-2 6.4.6.2; :mod:`solver.post.checks`).
     A limit left out takes the code's value."""
@@ -457,6 +486,11 @@ class Case(Strict):
 
     name: str = Field(min_length=1, max_length=200, pattern=NO_CONTROL_CHARACTERS,
                       description="Name of the case (in results, plots, reports)")
+    preset: Literal["paper"] | None = Field(default=None, description=(
+        f"paper: {PAPER_PRESET}; none: the defaults (Hertz contact, the rail continued beyond the modelled "
+        "track, a rail mesh and time step chosen for the contact model)"))
+    contact: Contact | None = Field(default=None, description=(
+        "The wheel–rail contact model; default hertz (rigid under the paper preset)"))
     vehicle: Vehicle | None = Field(default=None, description="The vehicle a {n_vehicles, Ld} train repeats")
     train: AnyTrain | None = Field(default=None, exclude=True, description=(
         "The train (input only: a case given with train holds it as trains, a list of one); or give trains"))
@@ -474,6 +508,29 @@ class Case(Strict):
         default=None, description="Vertical irregularity r(x) of the running surface (rail top, or the decks "
                                   "without track); none: smooth")
     checks: Checks | None = Field(default=None, description="Code checks in the results (EN 1990 A2, EN 1991-2)")
+
+    @property
+    def paper(self) -> bool:
+        """Whether the case runs as the paper did (``"preset": "paper"``)."""
+        return self.preset == "paper"
+
+    @property
+    def contact_model(self) -> RigidContact | HertzContact:
+        """The contact model in force: the case's, else rigid under the paper preset and hertz otherwise."""
+        if self.contact is not None:
+            return self.contact
+        return RigidContact(model="rigid") if self.paper else HertzContact(model="hertz")
+
+    @property
+    def hertz(self) -> bool:
+        """Whether the wheels ride on Hertzian springs (their own DOFs)."""
+        return self.contact_model.model == "hertz"
+
+    @property
+    def wheel_radius(self) -> float:
+        """R_w of Hertz contact [m] (the default 0.43 m where the contact is rigid)."""
+        contact = self.contact_model
+        return contact.wheel_radius if isinstance(contact, HertzContact) else HertzContact(model="hertz").wheel_radius
 
     @property
     def bridges_length(self) -> float:
@@ -647,8 +704,26 @@ def elements_in(length: float, element_length: float) -> int | None:
     return int(count)
 
 
+def _preset_problems(case: Case):
+    if not case.paper:
+        return
+    if case.contact is not None and case.contact.model != "rigid":
+        yield ("contact", "model"), case.contact.model, "the paper preset has rigid contact: remove contact"
+    l_r = case.mesh.rail_element_length
+    if l_r is not None and abs(l_r - case.mesh.element_length) > DIVISION_RTOL * case.mesh.element_length:
+        yield ("mesh", "rail_element_length"), l_r, ("the paper preset meshes the rail like the decks: remove "
+                                                     "rail_element_length")
+    if case.analysis.force_time_steps:
+        yield ("analysis", "force_time_steps"), True, "the paper preset keeps the case's steps anyway: remove it"
+
+
 def _division_problems(case: Case):
+    yield from _preset_problems(case)
     l = case.mesh.element_length
+    l_r = case.mesh.rail_element_length
+    if l_r is not None and elements_in(l, l_r) is None:
+        yield ("mesh", "rail_element_length"), l_r, (f"the rail element length {l_r} m does not divide the "
+                                                     f"element length {l} m")
     for i, bridge in enumerate(case.bridges):
         for j, span in enumerate(bridge.spans):
             if not elements_in(span, l):
@@ -808,7 +883,7 @@ def json_path(loc: tuple) -> str:
     return path
 
 
-_UNION_FIELDS = (("vehicle",), ("analysis", "integrator"), ("train",), ("irregularity",))
+_UNION_FIELDS = (("vehicle",), ("analysis", "integrator"), ("train",), ("irregularity",), ("contact",))
 
 
 def _drop_union_tags(loc: tuple) -> tuple:

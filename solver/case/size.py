@@ -3,10 +3,16 @@ at a speed, and the memory a speed's solve needs.  The solver's time grid is thi
 (:func:`solver.sweep.time_grid`), and the service checks its limits with :func:`job_size` before it builds or
 stores anything.
 
-Rules used (the seams where a finer rule of the mesh or of the time step plugs in):
+Rules used (docs/theory.md, "Entry and exit", "Rail mesh", "Time step"):
 
-* mesh: every rail and bridge element has the length l = ``mesh.element_length``; 2 DOF (w, θ) per node;
-* time step: ``analysis.time_steps`` equal steps over the passage, more where Δt_max asks, plus the free
+* mesh: every bridge element has the length l = ``mesh.element_length``, every rail element
+  l_r = ``mesh.rail_element_length`` or by default the largest l/n with β_r·l_r ≤ 0.35
+  (:func:`rail_element_length`); 2 DOF (w, θ) per node;
+* entry and exit (not under the paper preset): the rail continues on its bed beyond both ends of the modelled
+  track by the train's length and a run-out of 7/β_r (:func:`continuation`), so every wheel is on rail during
+  the whole passage;
+* time step: ``analysis.time_steps`` equal steps over the passage, more where Δt_max asks, more where the
+  contact model asks (:func:`contact_time_step`, unless ``force_time_steps`` or the paper preset), plus the free
   vibration tail (:func:`time_grid`);
 * memory of the static reference (once per case): the loads and displacements of every structure DOF at every
   train position, Δx = l/10 apart (:func:`static_positions`), a few copies of each (``STATIC_COPIES``);
@@ -22,8 +28,18 @@ from dataclasses import dataclass
 from solver.case.schema import Case
 
 DOUBLE = 8  # bytes
-VEHICLE_DOF = 6  # most DOF of one vehicle (the full model: car body y, θ; two bogies y, θ) [-]
-WHEELS_PER_VEHICLE = 4
+VEHICLE_DOF = 6  # DOF of one vehicle with rigid contact (car body y, θ; two bogies y, θ) [-]
+WHEELS_PER_VEHICLE = 4  # and, with Hertz contact, as many wheelset DOFs
+#: Largest β_r·l_r of the default rail mesh: the static deflection under a wheel anywhere in an element is
+#: then within 0.5 % of Hetényi's Pβ/2k (tests/solver/model/test_track.py).
+BETA_L_MAX = 0.35
+#: The rail continues beyond the train by RUN_OUT/β_r: a rail end's effect on the nearest wheel is e^−7 < 1e-3.
+RUN_OUT = 7.0
+#: Time-step rule of Hertz contact: at least STEPS_PER_ELEMENT steps while a wheel crosses a rail element, and
+#: STEPS_PER_PERIOD steps per period of a wheelset on its Hertz springs over the rail on its bed.
+STEPS_PER_ELEMENT = 2
+STEPS_PER_PERIOD = 10
+GRAVITY = 9.81  # m/s² (solver.model.vehicles.G)
 STATIC_COPIES = 3  # n_s × positions arrays alive at once in the static reference (loads, displacements, measures)
 
 
@@ -78,16 +94,92 @@ def passage_length(case: Case) -> float:
     return case.model_length + case.consist().length
 
 
+def rail_beta(case: Case) -> float:
+    """β_r = (k_rb / (4 E_r I_r))^¼ of the rail on its bed [1/m] (0 without track or bed)."""
+    track = case.track
+    if track is None or track.bed.stiffness == 0:
+        return 0.0
+    return (track.bed.stiffness / (4 * track.rail.E * track.rail.I)) ** 0.25
+
+
+def rail_element_length(case: Case) -> float:
+    """l_r [m]: the case's ``mesh.rail_element_length``; else l under the paper preset or without a rail bed;
+    else the largest l/n with β_r·l_r ≤ :data:`BETA_L_MAX`."""
+    mesh = case.mesh
+    if mesh.rail_element_length is not None:
+        return mesh.rail_element_length
+    beta = rail_beta(case)
+    if case.paper or beta == 0:
+        return mesh.element_length
+    return mesh.element_length / math.ceil(beta * mesh.element_length / BETA_L_MAX - 1e-9)
+
+
+def running_element_length(case: Case) -> float:
+    """Length of the elements the wheels run on: the rail's, or the decks' without track [m]."""
+    return rail_element_length(case) if case.track else case.mesh.element_length
+
+
+def continuation(case: Case) -> tuple[int, int]:
+    """Rail elements added before x = 0 and after the modelled track: none under the paper preset or without
+    track; otherwise enough for the train's length and a run-out of RUN_OUT/β_r (every wheel on rail from
+    the leading axle at x = 0 until the trailing axle has left the modelled track)."""
+    if case.paper or case.track is None:
+        return 0, 0
+    beta = rail_beta(case)
+    reach = case.consist().length + (RUN_OUT / beta if beta > 0 else 10.0)
+    n = math.ceil(reach / rail_element_length(case) - 1e-9)
+    return n, n
+
+
+def hertz_constant(wheel_radius: float) -> float:
+    """G = 4.57 R_w^−0.149 × 10⁻⁸ [m/N^⅔] of the Hertzian contact δ = G R^⅔ of one wheel."""
+    return 4.57e-8 * wheel_radius ** -0.149
+
+
+def contact_time_step(case: Case, speed: float) -> float | None:
+    """The largest Δt [s] Hertz contact allows at ``speed`` [m/s], or None (rigid contact, paper preset):
+    STEPS_PER_ELEMENT steps per rail element crossed, and STEPS_PER_PERIOD per period of the stiffest
+    wheelset (m_w) on its two Hertz springs (k_H = 3 P_h / (2 δ0) each ... linearised at P_h/2) in series
+    with the rail on its bed (static point stiffness 2 k_rb/β_r)."""
+    if case.paper or not case.hertz:
+        return None
+    dt = rail_element_length(case) / (STEPS_PER_ELEMENT * speed) if case.track else math.inf
+    G = hertz_constant(case.wheel_radius)
+    beta = rail_beta(case)
+    for block, _ in case.consist().vehicles:
+        if block.model == "moving_force":
+            continue
+        g = block.geometry
+        m_w, m_t, m_c = block.wheelset.mass, block.bogie.mass, block.car_body.mass
+        for share in (g.L1, g.L2):  # each bogie's static wheel load (eq. 28)
+            P = (m_w + m_t / 2 + m_c / 2 * share / (g.L1 + g.L2)) * GRAVITY
+            k_H = 2 * 1.5 * (P / 2) ** (1 / 3) / G  # two wheels, dR/dδ at δ0 = G (P/2)^⅔
+            k = 1 / (1 / k_H + beta / (2 * case.track.bed.stiffness)) if beta > 0 and case.track else k_H
+            dt = min(dt, 2 * math.pi * math.sqrt(m_w / k) / STEPS_PER_PERIOD)
+    return dt
+
+
 def time_grid(case: Case, speed: float) -> TimeGrid:
-    """The time grid at ``speed`` [m/s]: ``time_steps`` over the passage (more if Δt_max asks), then the tail."""
+    """The time grid at ``speed`` [m/s]: ``time_steps`` over the passage (more if Δt_max or the contact model
+    asks, :func:`contact_time_step`), then the tail."""
     analysis = case.analysis
     T = passage_time(case, speed, passage_length(case))
-    n = analysis.time_steps
-    if analysis.dt_max:
-        n = max(n, math.ceil(T / analysis.dt_max - 1e-9))
+    n = case_steps(case, speed)
+    rule = contact_time_step(case, speed)
+    if rule is not None and not analysis.force_time_steps:
+        n = max(n, math.ceil(T / rule - 1e-9))
     dt = T / n
     tail = math.ceil(analysis.free_vibration_time / dt - 1e-9) if analysis.free_vibration_time > 0 else 0
     return TimeGrid(dt, n, n + tail)
+
+
+def case_steps(case: Case, speed: float) -> int:
+    """The steps over the passage the case asks for: ``time_steps``, more if Δt_max asks."""
+    analysis = case.analysis
+    n = analysis.time_steps
+    if analysis.dt_max:
+        n = max(n, math.ceil(passage_time(case, speed, passage_length(case)) / analysis.dt_max - 1e-9))
+    return n
 
 
 def static_positions(case: Case) -> tuple[float, int]:
@@ -102,15 +194,15 @@ def _nodes(length: float, l: float) -> int:
 
 def size_of_case(case: Case, speeds: list[float]) -> CaseSize:
     """:class:`CaseSize` of a one-train case at ``speeds`` [m/s] (an upper bound: supports fix a few DOF)."""
-    l = case.mesh.element_length
+    l, l_r = case.mesh.element_length, rail_element_length(case)
     bridge_nodes = sum(_nodes(span, l) for bridge in case.bridges for span in bridge.spans)
-    rail_nodes = _nodes(case.model_length, l) if case.track else 0
+    rail_nodes = _nodes(case.model_length, l_r) + sum(continuation(case)) if case.track else 0
     n_structure = 2 * (bridge_nodes + rail_nodes)
     consist = case.consist()
     with_dof = [m for m in consist.models if m != "moving_force"]
     n_wheels = len(consist.axle_positions) + WHEELS_PER_VEHICLE * len(consist.vehicles)
     n_running = 2 * (rail_nodes or bridge_nodes)
-    n_dof = n_structure + VEHICLE_DOF * len(with_dof)
+    n_dof = n_structure + (VEHICLE_DOF + WHEELS_PER_VEHICLE * case.hertz) * len(with_dof)
     steps = [time_grid(case, v).n_total for v in speeds]
     table = n_running * n_structure if with_dof else 0
     memory = [DOUBLE * (3.0 * (n + 1) * n_dof + table) for n in steps]

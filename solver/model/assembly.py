@@ -6,6 +6,12 @@ bridge node(s) below it — so the structural matrices are banded.  Constrained
 DOFs (pinned rail ends, every pier and abutment) are left out; index −1 in a
 DOF table means "fixed at zero".
 
+Rail elements have their own length l_r (:func:`solver.case.size.rail_element_length`, l under the paper
+preset), n = l/l_r of them over each deck element; a rail element over a deck element couples to it through
+the bed by −k_rb ∫ N_rᵀ N_b dx over the rail element (4-point Gauss, exact for the cubic × cubic).  Outside
+the paper preset the rail continues on its bed (over rigid ground) before x = 0 and after the modelled
+track (:func:`solver.case.size.continuation`), so the running surface starts at ``running_start`` < 0.
+
 Each beam element is a :class:`BeamElement` record that states the rows it
 adds to the global matrices, including the rail bed between rail and deck
 (K_rr3, C_rr2 on the rail, K_bi2, C_bi2 on the deck, and −k_rb ∫NᵀN in the
@@ -27,8 +33,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from solver.case import BridgeMonitor, Case, RailMonitor, VehicleMonitor, element_count
-from solver.case.size import passage_length
-from solver.model.elements import beam_stiffness, consistent_mass
+from solver.case.schema import RailBed
+from solver.case.size import BETA_L_MAX, continuation, passage_length, rail_beta, running_element_length
+from solver.model.elements import beam_stiffness, consistent_mass, hermite
 from solver.model.irregularity import Irregularity, build_irregularity, smooth
 from solver.model.modes import natural_frequencies, rayleigh_coefficients
 from solver.model.trains import train_layout
@@ -68,7 +75,7 @@ class BridgeModes:
 @dataclass
 class Model:
     case: Case
-    l: float  # element length [m]
+    l: float  # deck element length [m]
     n_structure: int
     n_vehicle: int
     K_s: sp.csr_matrix
@@ -83,6 +90,13 @@ class Model:
     passage_length: float  # m: leading axle from x = 0 until the trailing axle leaves
     warnings: list[str] = field(default_factory=list)
     irregularity: Irregularity = smooth  # r(x) of the running surface (the case's ``irregularity``)
+    l_run: float = 0.0  # length of the running elements (the rail's l_r, or the decks' l) [m]
+    running_start: float = 0.0  # x of the running surface's first node (< 0 where the rail continues) [m]
+
+    @property
+    def running_offset(self) -> np.ndarray:
+        """The wheels' offsets measured in the running surface's own x (from its first node) [m]."""
+        return self.vehicles.offset - self.running_start
 
     @property
     def n_dof(self) -> int:
@@ -138,24 +152,28 @@ class _Numbering:
 def build_model(case: Case) -> Model:
     """Assemble every speed-independent part of the case's FE model."""
     l = case.mesh.element_length
+    l_r = running_element_length(case)
+    n_sub = round(l / l_r) if case.track else 1  # rail elements per deck element
     track = case.track
+    before, after = continuation(case)
     n_left = element_count(track.left_approach, l) if track else 0
     n_bridge_el = [sum(element_count(s, l) for s in b.spans) for b in case.bridges]
-    n_rail_el = n_left + sum(n_bridge_el) + (element_count(track.right_approach, l) if track else 0)
+    n_model_el = n_left + sum(n_bridge_el) + (element_count(track.right_approach, l) if track else 0)
+    n_rail_el = before + n_model_el * n_sub + after
 
     numbering = _Numbering()
-    # beam 0 is the rail, beam i + 1 is bridge i
+    # beam 0 is the rail, beam i + 1 is bridge i; stations in units of l_r from the running surface's start
     if track:
         pinned = track.rail_ends == "pinned"
         for node in range(n_rail_el + 1):
             end = node in (0, n_rail_el)
-            numbering.add(node * l, 0, node, 0, fixed=pinned and end)
-            numbering.add(node * l, 0, node, 1, fixed=False)
+            numbering.add(node, 0, node, 0, fixed=pinned and end)
+            numbering.add(node, 0, node, 1, fixed=False)
     bridge_first_el = np.cumsum([n_left] + n_bridge_el)[:-1]
     supports = [_support_nodes(b, l) for b in case.bridges]
     for i, n_el in enumerate(n_bridge_el):
         for node in range(n_el + 1):
-            x = (bridge_first_el[i] + node) * l
+            x = before + (bridge_first_el[i] + node) * n_sub if track else (bridge_first_el[i] + node) * l
             numbering.add(x, i + 1, node, 0, fixed=node in supports[i])
             numbering.add(x, i + 1, node, 1, fixed=False)
     index = numbering.finish()
@@ -168,9 +186,11 @@ def build_model(case: Case) -> Model:
     warnings: list[str] = []
     modes: list[BridgeModes] = []
     elements: list[BeamElement] = []
-    bed = track.bed if track else None
-    B_k = consistent_mass(bed.stiffness, l) if bed else np.zeros((4, 4))  # the rail bed (unused without track)
-    B_c = consistent_mass(bed.damping, l) if bed else np.zeros((4, 4))
+    bed = track.bed if track else RailBed(stiffness=0.0, damping=0.0)
+    B_k = consistent_mass(bed.stiffness, l)  # the rail bed (zero without track)
+    B_c = consistent_mass(bed.damping, l)
+    # ∫ N_bᵀ N_r over each of the n_sub rail elements on a deck element (the bed's coupling), rows deck DOFs
+    coupling = _bed_coupling(l, n_sub) if track and n_sub > 1 else None
 
     # bridges: bare K1, M for the eigen-solution, then Rayleigh C1 (eq. 20)
     bridge_el_dofs: list[list[np.ndarray]] = []
@@ -183,40 +203,46 @@ def build_model(case: Case) -> Model:
         alpha, beta = rayleigh_coefficients(bridge.damping_ratio, omega)
         for e, d in enumerate(el_dofs):
             rail_e = bridge_first_el[i] + e
-            partner = dofs(0, rail_e) if track else None
+            partner, K_p, C_p = None, None, None
+            if track and coupling is None:
+                partner, K_p, C_p = dofs(0, rail_e), -B_k, -B_c
+            elif track and coupling is not None:
+                partner, T = _rail_partner(dofs, before + rail_e * n_sub, n_sub, coupling)
+                K_p, C_p = -bed.stiffness * T, -bed.damping * T
             elements.append(BeamElement(
                 own=d, partner=partner,
                 K_own=Ke + (B_k if track else 0.0), C_own=alpha * Me + beta * Ke + (B_c if track else 0.0), M_own=Me,
-                K_partner=-B_k if track else None, C_partner=-B_c if track else None,
+                K_partner=K_p, C_partner=C_p,
                 beam=i + 1, running=-1 if track else rail_e,
             ))
 
     if track:
         rail = track.rail
-        Ke, Me = beam_stiffness(rail.E * rail.I, l), consistent_mass(rail.mass_per_length, l)
+        Ke, Me = beam_stiffness(rail.E * rail.I, l_r), consistent_mass(rail.mass_per_length, l_r)
+        R_k, R_c = (consistent_mass(bed.stiffness, l_r), consistent_mass(bed.damping, l_r)) if coupling is not None \
+            else (B_k, B_c)
         rail_dofs = [dofs(0, e) for e in range(n_rail_el)]
         # ζ_r (eq. 20 for the rail): ω1, ω2 of the rail on its bed over rigid ground; C = αM_r + βK_r1
-        alpha, beta = rayleigh_coefficients(rail.damping_ratio, _bare_frequencies(rail_dofs, Ke + B_k, Me, 4)) \
+        alpha, beta = rayleigh_coefficients(rail.damping_ratio, _bare_frequencies(rail_dofs, Ke + R_k, Me, 4)) \
             if rail.damping_ratio > 0 else (0.0, 0.0)
         under = {}
         for i, el_dofs in enumerate(bridge_el_dofs):
             for e, d in enumerate(el_dofs):
                 under[bridge_first_el[i] + e] = d
         for e, d in enumerate(rail_dofs):
-            partner = under.get(e)
+            deck_e, sub = divmod(e - before, n_sub)
+            partner = under.get(deck_e) if e >= before else None
+            K_p = C_p = None
+            if partner is not None:
+                K_p, C_p = (-B_k, -B_c) if coupling is None else \
+                    (-bed.stiffness * coupling[sub].T, -bed.damping * coupling[sub].T)
             elements.append(BeamElement(
                 own=d, partner=partner,
-                K_own=Ke + B_k, C_own=alpha * Me + beta * Ke + B_c, M_own=Me,
-                K_partner=-B_k if partner is not None else None,
-                C_partner=-B_c if partner is not None else None,
+                K_own=Ke + R_k, C_own=alpha * Me + beta * Ke + R_c, M_own=Me,
+                K_partner=K_p, C_partner=C_p,
                 beam=0, running=e,
             ))
-        beta_r = (track.bed.stiffness / (4 * rail.E * rail.I)) ** 0.25
-        if track.bed.stiffness > 0 and l > 0.5 / beta_r:
-            warnings.append(
-                f"rail element length {l} m exceeds 0.5/β_r = {0.5 / beta_r:.3g} m "
-                f"(β_r = (k_rb/(4 E_r I_r))^¼ = {beta_r:.4g} 1/m): rail moments under a wheel are coarse"
-            )
+        warnings += _rail_mesh_warnings(case, l_r)
 
     K_s, C_s, M_s = (_assemble(elements, n_s, attr) for attr in ("K", "C", "M"))
     running = sorted((el for el in elements if el.running >= 0), key=lambda el: el.running)
@@ -225,13 +251,64 @@ def build_model(case: Case) -> Model:
     model = Model(
         case=case, l=l, n_structure=n_s, n_vehicle=vehicles.n_dof,
         K_s=K_s, C_s=C_s, M_s=M_s, elements=elements,
-        running_dofs=running_dofs, running_length=len(running) * l,
+        running_dofs=running_dofs, running_length=len(running) * (l_r if track else l),
         vehicles=vehicles, modes=modes, monitors=[],
         passage_length=passage_length(case), warnings=warnings,
         irregularity=build_irregularity(case.irregularity, case.model_length),
+        l_run=l_r if track else l, running_start=-before * l_r,
     )
-    model.monitors = _monitor_points(model, index, n_left, bridge_first_el, n_bridge_el)
+    model.monitors = _monitor_points(model, index, before, n_sub, bridge_first_el)
     return model
+
+
+def _bed_coupling(l: float, n_sub: int) -> np.ndarray:
+    """(n_sub, 4, 4): ∫ N_b(x)ᵀ N_r(x − s·l_r) dx over rail element s of a deck element of length l
+    (rows the deck element's DOFs, columns the rail element's), by 4-point Gauss–Legendre (exact)."""
+    l_r = l / n_sub
+    points, weights = np.polynomial.legendre.leggauss(4)
+    out = np.zeros((n_sub, 4, 4))
+    Nb, Nr = np.zeros((3, 4)), np.zeros((3, 4))
+    for s in range(n_sub):
+        for p, w in zip(points, weights):
+            xi = (p + 1) * l_r / 2
+            hermite(s * l_r + xi, l, Nb)
+            hermite(xi, l_r, Nr)
+            out[s] += w * l_r / 2 * np.outer(Nb[0], Nr[0])
+    return out
+
+
+def _rail_partner(dofs, first_rail_el: int, n_sub: int, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rail DOFs over one deck element (its ``n_sub`` rail elements from ``first_rail_el``) and the
+    (4, m) coupling ∫ N_bᵀ N_r gathered onto them."""
+    rail = [dofs(0, first_rail_el + s) for s in range(n_sub)]
+    partner = np.unique(np.concatenate(rail))
+    partner = partner[partner >= 0]
+    where = {g: k for k, g in enumerate(partner)}
+    T = np.zeros((4, partner.size))
+    for s, d in enumerate(rail):
+        for q in range(4):
+            if d[q] >= 0:
+                T[:, where[d[q]]] += coupling[s][:, q]
+    return partner, T
+
+
+def _rail_mesh_warnings(case: Case, l_r: float) -> list[str]:
+    """Where the rail mesh is coarse for the rail on its bed: what is coarse and what to change."""
+    beta = rail_beta(case)
+    if beta == 0:
+        return []
+    if case.paper:
+        if l_r > 0.5 / beta:
+            return [f"rail element length {l_r} m exceeds 0.5/β_r = {0.5 / beta:.3g} m "
+                    f"(β_r = (k_rb/(4 E_r I_r))^¼ = {beta:.4g} 1/m): rail moments under a wheel are coarse"]
+        return []
+    if beta * l_r > BETA_L_MAX * (1 + 1e-9):
+        n = int(np.ceil(beta * case.mesh.element_length / BETA_L_MAX - 1e-9))
+        return [f"the rail elements of {l_r:.4g} m give β_r·l_r = {beta * l_r:.3g} > {BETA_L_MAX} (β_r = "
+                f"{beta:.4g} 1/m): the rail's deflection and moment under a wheel, and so the contact forces, "
+                f"vary by more than 0.5 % from element to element; set mesh.rail_element_length to "
+                f"element_length/{n} = {case.mesh.element_length / n:.4g} m or less (or leave it out)"]
+    return []
 
 
 def _support_nodes(bridge, l: float) -> set[int]:
@@ -269,7 +346,7 @@ def _bare_frequencies(el_dofs: list[np.ndarray], Ke: np.ndarray, Me: np.ndarray,
     return natural_frequencies(_assemble(bare, n, "K"), _assemble(bare, n, "M"), count)
 
 
-def _monitor_points(model: Model, index, n_left: int, bridge_first_el, n_bridge_el) -> list[MonitorPoint]:
+def _monitor_points(model: Model, index, before: int, n_sub: int, bridge_first_el) -> list[MonitorPoint]:
     case, l = model.case, model.l
     specs = monitor_specs(case)
     by_beam: dict[int, list[BeamElement]] = {}
@@ -282,7 +359,7 @@ def _monitor_points(model: Model, index, n_left: int, bridge_first_el, n_bridge_
                                        vehicle_weights=model.vehicles.point_weights(spec.vehicle, spec.point)))
             continue
         if isinstance(spec, RailMonitor):
-            beam, node = 0, element_count(spec.x, l)
+            beam, node = 0, before + element_count(spec.x, l) * n_sub
             bridge = None
         else:
             bridge = case.locate(spec.x, spec.bridge).bridge

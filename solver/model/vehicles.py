@@ -15,6 +15,13 @@ car-body pitch.
 
 Moving forces (``moving_force``): no vehicle DOF.
 
+Hertz contact (``contact.model`` hertz): each of the four wheelsets has its own DOF y_w (m, downward),
+appended to the vehicle's six: [.., y_w1, y_w2, y_w3, y_w4] in the wheels' order, with mass m_w and
+the primary suspension k_p, c_p between y_w and its point on the bogie, y_t ± L_t·θ_t.  The 6 × 6 part
+is the same (it already holds the primary springs' 2k_p and 2k_p·L_t² on the bogies); the wheelset rows add
+k_p on y_w and −k_p, ∓k_p L_t between y_w and (y_t, θ_t).  DOFs are measured from the static equilibrium on
+a rigid rail (each wheel compressed by δ0 under P_h/2), so the wheelset's equation carries P_h − R_h.
+
 Wheels, four per vehicle, in the paper's order h = 1..4 (rear bogie rear and
 front wheel, front bogie rear and front wheel).  Vehicle 0 leads; the leading
 axle is at offset 0 and every other axle at a negative offset behind it.
@@ -36,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.case import Case
+from solver.case.size import hertz_constant
 from solver.model.trains import CarSpec, train_layout
 
 #: Standard gravity [m/s²].
@@ -63,10 +71,19 @@ class VehicleSet:
     bogie_theta: np.ndarray  # (W,) vehicle DOF of the bogie pitch
     arm: np.ndarray  # (W,) ∓L_t: the wheel's point on the bogie moves y_t + arm·θ_t [m]
     wheel_vehicle: np.ndarray  # (W,) vehicle of the consist the wheel belongs to, −1 for bare axle forces
-    wheel_block: np.ndarray  # (W,) block (6 DOFs from 6·block) the wheel hangs from, −1 without DOFs
+    wheel_block: np.ndarray  # (W,) block (block_size DOFs from block_size·block) the wheel hangs from, −1 none
+    wheelset: np.ndarray  # (W,) vehicle DOF of the wheelset (Hertz contact), −1 where the wheel follows the rail
     cars: tuple[CarSpec, ...]  # the vehicles in running order
     vehicle_dof: np.ndarray  # (n_vehicles,) first vehicle DOF of each vehicle, −1 without DOFs
     model: str  # the vehicles' model, "mixed" when they differ ("moving_force" for bare axle forces)
+    block_size: int = 6  # DOFs per vehicle: 6, or 10 with the wheelsets of Hertz contact
+    hertz_G: np.ndarray | None = None  # (W,) G of each wheel's Hertz springs [m/N^⅔] (Hertz contact)
+
+    @property
+    def delta0(self) -> np.ndarray:
+        """(W,) static compression δ0 = G (P_h/2)^⅔ of each wheel of a wheelset [m] (Hertz contact)."""
+        assert self.hertz_G is not None, "Hertz contact only"
+        return self.hertz_G * (self.load / 2) ** (2 / 3)
 
     @property
     def n_wheels(self) -> int:
@@ -113,6 +130,29 @@ def _half_block(ks: float, kp: float, Lt: float) -> np.ndarray:
     return np.array([[ks, -ks, 0.0], [-ks, ks + 2 * kp, 0.0], [0.0, 0.0, 2 * kp * Lt * Lt]])
 
 
+def with_wheelsets(Mj: np.ndarray, Cj: np.ndarray, Kj: np.ndarray, car: CarSpec, bogie_dofs: tuple[int, ...]):
+    """The 6 × 6 blocks grown to 10 × 10 by the four wheelset DOFs (module docstring)."""
+    out = []
+    for X, spring, mass in ((Mj, 0.0, car.m_w), (Cj, car.c_p, 0.0), (Kj, car.k_p, 0.0)):
+        Y = np.zeros((10, 10))
+        Y[:6, :6] = X
+        for w, (y, th, arm) in enumerate(_wheel_points(bogie_dofs, car.Lt)):
+            b = np.zeros(10)
+            b[6 + w], b[y], b[th] = 1.0, -1.0, -arm
+            Y += spring * np.outer(b, b)
+            Y[6 + w, 6 + w] += mass
+        Y[:6, :6] = X  # the bogie rows of the primary springs are in the 6 × 6 block already
+        out.append(Y)
+    return tuple(out)
+
+
+def _wheel_points(bogie_dofs: tuple[int, ...], Lt: float) -> list[tuple[int, int, float]]:
+    """(bogie y DOF, bogie θ DOF, arm) of the four wheels in order: rear bogie rear, front; front bogie rear,
+    front."""
+    rear_y, rear_th, front_y, front_th = bogie_dofs
+    return [(y, th, sign * Lt) for y, th in ((rear_y, rear_th), (front_y, front_th)) for sign in (-1.0, 1.0)]
+
+
 def vehicle_blocks(car: CarSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(M_vj, C_vj, K_vj) of one full or half vehicle (6 × 6 each)."""
     L1, L2, Lt = car.L1, car.L2, car.Lt
@@ -128,47 +168,60 @@ def vehicle_blocks(car: CarSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return Mj, Cj, Kj
 
 
+def _bogie_dofs(car: CarSpec) -> tuple[int, int, int, int]:
+    """(rear y, rear θ, front y, front θ): the bogie DOFs inside a vehicle block."""
+    return (2, 3, 4, 5) if car.model == "full" else (1, 2, 4, 5)
+
+
 def build_vehicles(case: Case) -> VehicleSet:
     layout = train_layout(case)
     cars = layout.cars
-    blocks = [vehicle_blocks(car) for car in cars if car.has_dof]
-    n_dof = 6 * len(blocks)
+    hertz = case.hertz
+    nb = 10 if hertz else 6
+    blocks = [with_wheelsets(*vehicle_blocks(car), car, _bogie_dofs(car)) if hertz else vehicle_blocks(car)
+              for car in cars if car.has_dof]
+    n_dof = nb * len(blocks)
     M, C, K = (np.zeros((n_dof, n_dof)) for _ in range(3))
     for b, (Mj, Cj, Kj) in enumerate(blocks):
-        s = slice(6 * b, 6 * b + 6)
+        s = slice(nb * b, nb * b + nb)
         M[s, s], C[s, s], K[s, s] = Mj, Cj, Kj
-    blocks_M, blocks_C, blocks_K = (np.array([blk[i] for blk in blocks]).reshape(-1, 6, 6) for i in range(3))
+    blocks_M, blocks_C, blocks_K = (np.array([blk[i] for blk in blocks]).reshape(-1, nb, nb) for i in range(3))
     columns: dict[str, list[float]] = {key: [] for key in (
-        "offset", "load", "m_w", "k_p", "c_p", "bogie_y", "bogie_theta", "arm", "wheel_vehicle", "wheel_block")}
+        "offset", "load", "m_w", "k_p", "c_p", "bogie_y", "bogie_theta", "arm", "wheel_vehicle", "wheel_block",
+        "wheelset")}
     vehicle_dof, block = [], 0
     for j, car in enumerate(cars):
         L1, L2, Lt, mc, mt, mw = car.L1, car.L2, car.Lt, car.m_c, car.m_t, car.m_w
-        # bogie DOF positions inside a vehicle block
-        rear_y, rear_th, front_y, front_th = (2, 3, 4, 5) if car.model == "full" else (1, 2, 4, 5)
-        base = 6 * block if car.has_dof else -1
+        rear_y, rear_th, front_y, front_th = _bogie_dofs(car)
+        base = nb * block if car.has_dof else -1
         vehicle_dof.append(base)
         P_rear = (mw + mt / 2 + mc / 2 * L2 / (L1 + L2)) * G
         P_front = (mw + mt / 2 + mc / 2 * L1 / (L1 + L2)) * G
         front_centre = car.front
         rear_centre = front_centre - L2 - L1
+        wheel = 0
         for centre, P, y, th in ((rear_centre, P_rear, rear_y, rear_th), (front_centre, P_front, front_y, front_th)):
             for sign in (-1.0, 1.0):
                 for key, value in (("offset", centre + sign * Lt), ("load", P), ("arm", sign * Lt),
                                    ("m_w", mw if car.has_dof else 0.0), ("k_p", car.k_p), ("c_p", car.c_p),
                                    ("bogie_y", base + y if car.has_dof else -1),
                                    ("bogie_theta", base + th if car.has_dof else -1),
-                                   ("wheel_vehicle", j), ("wheel_block", block if car.has_dof else -1)):
+                                   ("wheel_vehicle", j), ("wheel_block", block if car.has_dof else -1),
+                                   ("wheelset", base + 6 + wheel if car.has_dof and hertz else -1)):
                     columns[key].append(value)
+                wheel += 1
         block += car.has_dof
     for x, P in zip(layout.force_offsets, layout.force_loads):  # bare axle forces (HSLM-A)
         for key, value in (("offset", x), ("load", P), ("arm", 0.0), ("m_w", 0.0), ("k_p", 0.0), ("c_p", 0.0),
-                           ("bogie_y", -1), ("bogie_theta", -1), ("wheel_vehicle", -1), ("wheel_block", -1)):
+                           ("bogie_y", -1), ("bogie_theta", -1), ("wheel_vehicle", -1), ("wheel_block", -1),
+                           ("wheelset", -1)):
             columns[key].append(value)
-    ints = ("bogie_y", "bogie_theta", "wheel_vehicle", "wheel_block")
+    ints = ("bogie_y", "bogie_theta", "wheel_vehicle", "wheel_block", "wheelset")
     arrays = {key: np.array(values, dtype=np.int64 if key in ints else float) for key, values in columns.items()}
     models = {car.model for car in cars} or {"moving_force"}
     return VehicleSet(
         n_dof=n_dof, M=M, C=C, K=K, blocks_M=blocks_M, blocks_C=blocks_C, blocks_K=blocks_K, **arrays,
         cars=cars, vehicle_dof=np.array(vehicle_dof, dtype=np.int64),
-        model=models.pop() if len(models) == 1 else "mixed",
+        model=models.pop() if len(models) == 1 else "mixed", block_size=nb,
+        hertz_G=np.full(len(arrays["load"]), hertz_constant(case.wheel_radius)) if hertz else None,
     )

@@ -11,7 +11,10 @@ Shared by both solution paths and by the static reference.
 * Contact force of wheel h (N, compression positive):
   R_h = P_h − m_w ÿ_w − k_p (y_w − y_pt) − c_p (ẏ_w − ẏ_pt) with
   y_w = N q + r, ẏ_w = N q̇ + v N′q + v r′,
-  ÿ_w = N q̈ + 2v N′q̇ + (v² N″ + a N′) q + v² r″ + a r′ and y_pt = y_t ∓ L_t θ_t.
+  ÿ_w = N q̈ + 2v N′q̇ + (v² N″ + a N′) q + v² r″ + a r′ and y_pt = y_t ∓ L_t θ_t (rigid contact);
+  with Hertz contact the force of the wheelset's springs, R_h = 2 ((δ0 + y_w − N q − r)₊ / G)^{3/2}
+  (:mod:`solver.solve.contact`).  Where the rail continues beyond the modelled track, the contact force is
+  reported on the modelled track only (NaN elsewhere).
 """
 
 from __future__ import annotations
@@ -61,12 +64,18 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
     As = A[:, :n_s] if A is not None else None
     veh = model.vehicles
     x_lead = motion.position(time)
-    shapes, element = wheel_shapes_over_time(x_lead, veh.offset, model.l, model.running_dofs.shape[0])
+    shapes, element = wheel_shapes_over_time(x_lead, model.running_offset, model.l_run, model.running_dofs.shape[0])
     on = element >= 0
+    wheel_x = x_lead[:, None] + veh.offset[None, :]
     if static or veh.n_dof == 0:
         contact = np.where(on, veh.load[None, :], np.nan)
+    elif model.case.hertz:
+        contact = _hertz_contact(model, U, shapes, element, wheel_x, irregularity)
     else:
         contact = _contact(model, U, V, A, shapes, element, motion.speed(time), motion.a, x_lead, irregularity)
+    if model.running_start < 0:  # the rail's continuation: report the modelled track only
+        tol = 1e-9 * model.l_run
+        contact = np.where((wheel_x >= -tol) & (wheel_x <= model.case.model_length + tol), contact, np.nan)
     series = {}
     for point in model.monitors:
         if point.on == "vehicle":
@@ -80,7 +89,19 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
         acc = As[:, point.w_dof] if (point.w_dof >= 0 and As is not None) else zero
         series[point.name] = {"displacement": disp, "acceleration": acc,
                               "moment": _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(contact))}
-    return Measurements(time, series, contact, x_lead[:, None] + veh.offset[None, :])
+    return Measurements(time, series, contact, wheel_x)
+
+
+def _hertz_contact(model, U, shapes, element, wheel_x, irregularity):
+    """R[t, h] of the wheelsets' Hertz springs (module docstring); P_h for bare axle forces."""
+    veh = model.vehicles
+    r = np.broadcast_to(irregularity(wheel_x)[0], element.shape)
+    under = np.sum(shapes[:, :, 0, :] * _gather(U, model.running_dofs[np.maximum(element, 0)]), axis=2)
+    under = np.where(element >= 0, under, 0.0)
+    sets = veh.wheelset >= 0
+    y_w = U[:, model.n_structure + np.maximum(veh.wheelset, 0)]
+    delta = np.maximum(veh.delta0[None, :] + y_w - under - r, 0.0)
+    return np.where(sets[None, :], 2 * (delta / veh.hertz_G[None, :]) ** 1.5, veh.load[None, :])
 
 
 def _contact(model, U, V, A, shapes, element, speed, accel, x_lead, irregularity):

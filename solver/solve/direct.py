@@ -9,6 +9,11 @@ sparse direct solver.  It is plain on purpose: it is the reference that the
 Woodbury path (:mod:`solver.solve.woodbury`) must reproduce.
 
 Global DOF order: the structure DOFs (:mod:`solver.model`) then the vehicle DOFs.
+
+With Hertz contact (:mod:`solver.solve.contact`) M, C and K are the constant blocks alone and the load
+F(u) = Σ_h e_w,h P_h − s_h R_h(s_h·u) is nonlinear (s_h: +1 at the wheelset, −N_h on the rail under it);
+each step's effective system is solved by Newton's method, J = K + c0 M + c1 C + Σ_h k_h s_h s_hᵀ with
+k_h = dR_h/dδ_h, until no force changes by more than 1e-10 of the largest P_h.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import scipy.sparse.linalg as spla
 from solver.model import Model
 from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
+from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, contact_rows, hertz_force, hertz_stiffness, initial_state
 from solver.solve.integrators import StepRule, advance
 from solver.solve.states import StateHistory
 
@@ -31,7 +37,7 @@ def assemble_system(model: Model, x_lead: float, speed: float, accel: float, irr
     W = veh.n_wheels
     shapes = np.zeros((W, 3, 4))
     element = np.zeros(W, dtype=np.int64)
-    wheel_shapes(x_lead, veh.offset, model.l, model.running_dofs.shape[0], shapes, element)
+    wheel_shapes(x_lead, model.running_offset, model.l_run, model.running_dofs.shape[0], shapes, element)
     r, r1, r2 = irregularity(x_lead + veh.offset)
     F = np.zeros(model.n_dof)
     trip: dict[str, tuple[list, list, list]] = {"M": ([], [], []), "C": ([], [], []), "K": ([], [], [])}
@@ -94,6 +100,8 @@ def initial_acceleration(model: Model, motion: Motion, irregularity: Irregularit
 def march_direct(model: Model, motion: Motion, rule: StepRule, n_steps: int,
                   irregularity: Irregularity = smooth) -> StateHistory:
     """Integrate eq. (1) over ``n_steps`` steps of ``rule.dt``, assembling and solving it at every step."""
+    if model.case.hertz:
+        return _march_direct_hertz(model, motion, rule, n_steps, irregularity)
     c = rule.coefficients
     c0, c1, c2, c3, c4, c5 = c[4:]
     n = model.n_dof
@@ -107,3 +115,56 @@ def march_direct(model: Model, motion: Motion, rule: StepRule, n_steps: int,
         advance(c, u, v, a, spla.spsolve((K + c0 * M + c1 * C).tocsc(), rhs))
         history.record(k + 1, u, v, a)
     return history
+
+
+def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: int,
+                        irregularity: Irregularity) -> StateHistory:
+    """:func:`march_direct` with Hertz contact (module docstring): Newton on the whole system every step."""
+    c = rule.coefficients
+    c0, c1, c2, c3, c4, c5 = c[4:]
+    M, C, K = _constant_blocks(model)
+    A = (K + c0 * M + c1 * C).tocsc()
+    veh = model.vehicles
+    n, n_s, W = model.n_dof, model.n_structure, veh.n_wheels
+    sets = veh.wheelset >= 0
+    G, delta0 = veh.hertz_G, veh.delta0
+    history = StateHistory.empty(n_steps, n, rule.dt)
+    u, v, a = initial_state(model, motion, irregularity)
+    history.record(0, u, v, a)
+    shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
+    tol = TOLERANCE * veh.load.max()
+    for k in range(n_steps):
+        t_eq = (k + rule.tau) * rule.dt
+        x_lead = motion.position(t_eq)
+        wheel_shapes(x_lead, model.running_offset, model.l_run, model.running_dofs.shape[0], shapes, element)
+        r = irregularity(x_lead + veh.offset)[0]
+        S = contact_rows(model, shapes, element)
+        F0 = np.zeros(n)  # bare axle forces on the rail, P_h on every wheelset
+        for h in np.flatnonzero(element >= 0):
+            if not sets[h]:
+                d = model.running_dofs[element[h]]
+                F0[d[d >= 0]] += veh.load[h] * shapes[h, 0][d >= 0]
+        F0[n_s + veh.wheelset[sets]] += veh.load[sets]
+        rhs = F0 + M @ (c0 * u + c2 * v + c4 * a) + C @ (c1 * u + c3 * v + c5 * a)
+        x = u.copy()
+        R, k_h = _hertz(delta0 + S @ x - r, G, sets)
+        for _ in range(MAX_ITERATIONS):
+            J = A + S.T @ sp.diags(k_h) @ S
+            x = x + spla.spsolve(J.tocsc(), rhs - S.T @ R - A @ x)
+            R_new, k_h = _hertz(delta0 + S @ x - r, G, sets)
+            change = np.max(np.abs(R_new - R), initial=0.0)
+            R = R_new
+            if change <= tol:
+                break
+        else:
+            raise RuntimeError(f"Hertz contact: Newton did not converge at step {k}")
+        advance(c, u, v, a, x)
+        history.record(k + 1, u, v, a)
+    return history
+
+
+def _hertz(delta: np.ndarray, G: np.ndarray, sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(R_h, dR_h/dδ_h) of every wheel at compressions ``delta`` (zero where a wheel has no wheelset DOF)."""
+    R = np.array([hertz_force(dl, g) if s else 0.0 for dl, g, s in zip(delta, G, sets)])
+    k = np.array([hertz_stiffness(dl, g) if s else 0.0 for dl, g, s in zip(delta, G, sets)])
+    return R, k

@@ -24,6 +24,17 @@ so the band is narrow) and the rows of A_ss0⁻¹ at the running DOFs are
 tabulated (memory: running DOFs × structure DOFs); per step, Woodbury's
 identity costs one banded solve, a combination of W tabulated rows and one
 W×W solve.  The step loop is compiled with numba.
+
+Hertz contact (:mod:`solver.solve.contact`): the wheelsets have their own DOFs and the rail sees only the
+point forces N_hᵀ R_h, so A_ss = A_ss0 and A_vv are constant and coupled only through R.  Per step the free
+structure x_s⁰ = A_ss0⁻¹ r_s (one banded solve) and the free vehicles x_v⁰ = A_vv⁻¹ (r_v + Σ e_w P_h) give
+the free compressions δ⁰_h = δ0_h + x_v⁰[w_h] − N_h x_s⁰ − r_h, and with the W × W flexibility
+
+    G_hj = N_h A_ss0⁻¹ N_jᵀ + A_vv⁻¹[w_h, w_j]
+
+(the first term from the tabulated rows, the second within a vehicle) the compressions solve
+δ + G R(δ) = δ⁰ — Newton on W unknowns, J = I + G diag(dR/dδ), until no force changes by more than
+1e-10 of the largest P_h; then x_s = x_s⁰ + Σ_j R_j A_ss0⁻¹N_jᵀ and x_v = x_v⁰ − Σ_j R_j A_vv⁻¹ e_w,j.
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ from numba import njit
 from solver.model import Model
 from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
+from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, hertz_force, hertz_stiffness, initial_state
 from solver.solve.direct import initial_acceleration
 from solver.solve.integrators import StepRule, advance, history_vectors
 from solver.solve.states import StateHistory
@@ -273,6 +285,118 @@ def _march(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, 
         U[k + 1], V[k + 1], A[k + 1] = u, v, a
 
 
+@njit(cache=True)
+def _blocks_times(blocks, x, out):
+    """out = blockdiag(blocks) x for (n_blocks, nb, nb) vehicle blocks."""
+    nb = blocks.shape[1]
+    for j in range(blocks.shape[0]):
+        for p in range(nb):
+            s = 0.0
+            for q in range(nb):
+                s += blocks[j, p, q] * x[nb * j + q]
+            out[nb * j + p] = s
+
+
+@njit(cache=True, nogil=True)
+def _march_hertz(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
+                 Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0, U, V, A):
+    """The step loop with Hertz contact (module docstring): u, u̇, ü of every step into U, V, A.
+    Returns the number of steps whose Newton iteration did not converge."""
+    n = a0.size
+    n_v = n - n_s
+    nb = Mv.shape[1] if Mv.shape[0] > 0 else 1
+    W = offset.size
+    n_el = running_dofs.shape[0]
+    u, v, a = u0.copy(), v0s.copy(), a0.copy()
+    hM, hC, u_eq = np.zeros(n), np.zeros(n), np.zeros(n)
+    r_s, r_v, w_v = np.zeros(n_s), np.zeros(n_v), np.zeros(n_v)
+    shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
+    hz = np.zeros(W, dtype=np.int64)  # the wheels on Hertz springs
+    n_hz = 0
+    for h in range(W):
+        if wheelset[h] >= 0:
+            hz[n_hz] = h
+            n_hz += 1
+    ZN = np.zeros((n_hz, n_s))
+    Gf = np.zeros((n_hz, n_hz))
+    d_free, delta, R, kH = np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz)
+    for i in range(n_hz):
+        delta[i] = delta0[hz[i]]
+    failed = 0
+    U[0], V[0], A[0] = u, v, a
+    for k in range(n_steps):
+        t_eq = (k + c[1]) * c[0]
+        x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
+        wheel_shapes(x_lead, offset, l, n_el, shapes, element)
+        history_vectors(c, u, v, a, hM, hC)
+        band_product(MB, CB, bw, hM[:n_s], hC[:n_s], r_s)
+        for h in range(W):  # bare axle forces: P_h on the rail
+            if wheelset[h] < 0 and element[h] >= 0:
+                _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], r_s)
+        banded_solve(cb, bw, r_s, u_eq[:n_s])
+        if n_v > 0:
+            _blocks_times(Mv, hM[n_s:], r_v)
+            _blocks_times(Cv, hC[n_s:], w_v)
+            r_v += w_v
+            for i in range(n_hz):
+                r_v[wheelset[hz[i]]] += load[hz[i]]
+            _blocks_times(Av_inv, r_v, w_v)
+            u_eq[n_s:] = w_v
+        x_s = u_eq[:n_s]
+        for i in range(n_hz):  # free compressions, influence rows and the flexibility G
+            h = hz[i]
+            r0 = irr[k, h, 0] if has_irr else 0.0
+            d_free[i] = delta0[h] + u_eq[n_s + wheelset[h]] - r0
+            if element[h] >= 0:
+                d = running_dofs[element[h]]
+                d_free[i] -= _dot_dofs(shapes[h, 0], d, x_s)
+                _influence_rows(Zfull, run_index, d, shapes[h, 0], ZN[i])
+            else:
+                ZN[i, :] = 0.0
+        for i in range(n_hz):
+            h = hz[i]
+            for j in range(n_hz):
+                g = _dot_dofs(shapes[h, 0], running_dofs[element[h]], ZN[j]) if element[h] >= 0 else 0.0
+                b = wheel_block[h]
+                if wheel_block[hz[j]] == b:
+                    g += Av_inv[b, wheelset[h] - nb * b, wheelset[hz[j]] - nb * b]
+                Gf[i, j] = g
+        converged = False
+        for _ in range(MAX_ITERATIONS):  # Newton on δ + G R(δ) = δ⁰
+            for i in range(n_hz):
+                R[i] = hertz_force(delta[i], G[hz[i]])
+                kH[i] = hertz_stiffness(delta[i], G[hz[i]])
+            J = np.eye(n_hz)
+            res = np.zeros(n_hz)
+            for i in range(n_hz):
+                res[i] = d_free[i] - delta[i]
+                for j in range(n_hz):
+                    J[i, j] += Gf[i, j] * kH[j]
+                    res[i] -= Gf[i, j] * R[j]
+            dense_solve(J, res)
+            change = 0.0
+            for i in range(n_hz):
+                delta[i] += res[i]
+                f = hertz_force(delta[i], G[hz[i]])
+                change = max(change, abs(f - R[i]))
+                R[i] = f
+            if change <= tol:
+                converged = True
+                break
+        if not converged:
+            failed += 1
+        for i in range(n_hz):
+            h = hz[i]
+            x_s += R[i] * ZN[i]
+            b = wheel_block[h]
+            col = wheelset[h] - nb * b
+            for p in range(nb):
+                u_eq[n_s + nb * b + p] -= R[i] * Av_inv[b, p, col]
+        advance(c, u, v, a, u_eq)
+        U[k + 1], V[k + 1], A[k + 1] = u, v, a
+    return failed
+
+
 class SpeedFactors:
     """What the kernel needs that depends on Δt (one per speed): the banded factor of A_ss0, the rows
     of A_ss0⁻¹ at the running DOFs, and the condensed vehicle terms A_vv⁻¹, A_vv⁻¹ b_h and D_hk."""
@@ -330,6 +454,8 @@ def full_band(X: sp.spmatrix, u: int) -> np.ndarray:
 def march_woodbury(model: Model, motion: Motion, rule: StepRule, n_steps: int,
                      irregularity: Irregularity = smooth) -> StateHistory:
     """Integrate eq. (1) with the constant factorisation and a rank-W update per step."""
+    if model.case.hertz:
+        return _march_woodbury_hertz(model, motion, rule, n_steps, irregularity)
     f = SpeedFactors(model, rule)
     veh = model.vehicles
     history = StateHistory.empty(n_steps, model.n_dof, rule.dt)
@@ -341,9 +467,47 @@ def march_woodbury(model: Model, motion: Motion, rule: StepRule, n_steps: int,
         irr = np.zeros((1, veh.n_wheels, 3))
     MB, CB = model.cached(f"mass_damping_band_{f.bandwidth}",
                           lambda: (full_band(model.M_s, f.bandwidth), full_band(model.C_s, f.bandwidth)))
-    _march(rule.coefficients, n_steps, motion.v0, motion.a, veh.offset, model.l, model.running_dofs,
+    _march(rule.coefficients, n_steps, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
            model.n_structure, MB, CB, f.cholesky, f.bandwidth, f.Zfull, f.run_index,
            f.Mv, f.Cv, f.Av_inv, f.wheel_block, veh.load, veh.m_w, veh.k_p, veh.c_p, veh.bogie_y, veh.bogie_theta,
            veh.arm, f.Binv, f.D, irr, has_irr, initial_acceleration(model, motion, irregularity),
            history.U, history.V, history.A)
+    return history
+
+
+def _wheel_irregularity(model: Model, motion: Motion, rule: StepRule, n_steps: int, irregularity: Irregularity):
+    """(r, r′, r″) under every wheel at every step's t_eq: (n_steps, W, 3), or a (1, W, 3) dummy when smooth."""
+    veh = model.vehicles
+    if irregularity is smooth:
+        return np.zeros((1, veh.n_wheels, 3)), False
+    t_eq = (np.arange(n_steps) + rule.tau) * rule.dt
+    return np.stack(irregularity(motion.position(t_eq)[:, None] + veh.offset[None, :]), axis=-1), True
+
+
+def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: int,
+                          irregularity: Irregularity) -> StateHistory:
+    """:func:`march_woodbury` with Hertz contact (module docstring)."""
+    c = rule.coefficients
+    c0, c1 = c[4], c[5]
+    veh = model.vehicles
+    A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
+    F, bw, lapack_factor = banded_factor(A_ss0)
+    running = np.unique(model.running_dofs[model.running_dofs >= 0])
+    run_index = np.full(model.n_structure, -1, dtype=np.int64)
+    run_index[running] = np.arange(running.size)
+    has_sets = bool(np.any(veh.wheelset >= 0))
+    Zfull = _inverse_rows(lapack_factor, running) if has_sets else np.zeros((1, model.n_structure))
+    Av_inv = np.linalg.inv(veh.blocks_K + c0 * veh.blocks_M + c1 * veh.blocks_C) if veh.n_dof else veh.blocks_M
+    irr, has_irr = _wheel_irregularity(model, motion, rule, n_steps, irregularity)
+    MB, CB = model.cached(f"mass_damping_band_{bw}",
+                          lambda: (full_band(model.M_s, bw), full_band(model.C_s, bw)))
+    u0, v0, a0 = initial_state(model, motion, irregularity)
+    history = StateHistory.empty(n_steps, model.n_dof, rule.dt)
+    G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
+    failed = _march_hertz(c, n_steps, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
+                          model.n_structure, MB, CB, F, bw, Zfull, run_index, veh.blocks_M, veh.blocks_C, Av_inv,
+                          veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
+                          TOLERANCE * veh.load.max(), u0, v0, a0, history.U, history.V, history.A)
+    if failed:
+        raise RuntimeError(f"Hertz contact: Newton did not converge in {failed} steps")
     return history
