@@ -60,7 +60,7 @@ def solve_history(model: Model, speed: float, path: Path = "woodbury",
         return _modal_history(model, speed, grid)
     motion = Motion(speed, model.case.analysis.acceleration)
     rule = StepRule.from_case(model.case.analysis.integrator, grid.dt)
-    states = _MARCH[path](model, motion, rule, grid.n_total, irregularity)
+    states = _MARCH[path](model, motion, rule, grid.n_total, irregularity, grid.n_pre)
     return measure(model, states.U, states.V, states.A, states.time, motion, irregularity)
 
 

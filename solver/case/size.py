@@ -37,19 +37,24 @@ BETA_L_MAX = 0.35
 RUN_OUT = 7.0
 #: Time-step rule of Hertz contact: at least STEPS_PER_ELEMENT steps while a wheel crosses a rail element, and
 #: STEPS_PER_PERIOD steps per period of a wheelset on its Hertz springs over the rail on its bed.
-STEPS_PER_ELEMENT = 2
+STEPS_PER_ELEMENT = 4
 STEPS_PER_PERIOD = 10
+#: With Hertz contact the train rolls PRE_ROLL seconds on the rail's continuation before t = 0 (leading axle at
+#: x = 0), from the static equilibrium there, so that the start-up has died out when the passage begins.
+PRE_ROLL = 0.1
 GRAVITY = 9.81  # m/s² (solver.model.vehicles.G)
 STATIC_COPIES = 3  # n_s × positions arrays alive at once in the static reference (loads, displacements, measures)
 
 
 @dataclass(frozen=True)
 class TimeGrid:
-    """Δt [s], the steps over the passage and those with the free vibration tail."""
+    """Δt [s], the steps over the passage and those with the free vibration tail, and the steps of the
+    pre-roll before t = 0 (:data:`PRE_ROLL`; not part of the results)."""
 
     dt: float
     n_passage: int
     n_total: int
+    n_pre: int = 0
 
 
 @dataclass(frozen=True)
@@ -127,8 +132,18 @@ def continuation(case: Case) -> tuple[int, int]:
         return 0, 0
     beta = rail_beta(case)
     reach = case.consist().length + (RUN_OUT / beta if beta > 0 else 10.0)
-    n = math.ceil(reach / rail_element_length(case) - 1e-9)
-    return n, n
+    l_r = rail_element_length(case)
+    n = math.ceil(reach / l_r - 1e-9)
+    return n + math.ceil(pre_roll_length(case) / l_r - 1e-9), n
+
+
+def pre_roll_length(case: Case) -> float:
+    """How far the train rolls before t = 0 at the case's fastest initial speed [m] (0: none)."""
+    if case.paper or case.track is None or not case.hertz:
+        return 0.0
+    v = case.analysis.speeds.stop
+    a = case.analysis.acceleration
+    return v * PRE_ROLL - a * PRE_ROLL * PRE_ROLL / 2  # braking: faster before t = 0
 
 
 def hertz_constant(wheel_radius: float) -> float:
@@ -138,9 +153,10 @@ def hertz_constant(wheel_radius: float) -> float:
 
 def contact_time_step(case: Case, speed: float) -> float | None:
     """The largest Δt [s] Hertz contact allows at ``speed`` [m/s], or None (rigid contact, paper preset):
-    STEPS_PER_ELEMENT steps per rail element crossed, and STEPS_PER_PERIOD per period of the stiffest
-    wheelset (m_w) on its two Hertz springs (k_H = 3 P_h / (2 δ0) each ... linearised at P_h/2) in series
-    with the rail on its bed (static point stiffness 2 k_rb/β_r)."""
+    STEPS_PER_ELEMENT steps while a wheel crosses a rail element (the mesh excites the wheel–rail system at
+    v/l_r), and STEPS_PER_PERIOD per period of the stiffest wheelset (m_w) on its two Hertz springs
+    (linearised at δ0: k_H = 2 · 3/2 · (P_h/2)^⅓ / G) in series with the rail on its bed (static point
+    stiffness 2 k_rb/β_r)."""
     if case.paper or not case.hertz:
         return None
     dt = rail_element_length(case) / (STEPS_PER_ELEMENT * speed) if case.track else math.inf
@@ -170,7 +186,18 @@ def time_grid(case: Case, speed: float) -> TimeGrid:
         n = max(n, math.ceil(T / rule - 1e-9))
     dt = T / n
     tail = math.ceil(analysis.free_vibration_time / dt - 1e-9) if analysis.free_vibration_time > 0 else 0
-    return TimeGrid(dt, n, n + tail)
+    return TimeGrid(dt, n, n + tail, _pre_roll_steps(case, speed, dt))
+
+
+def _pre_roll_steps(case: Case, speed: float, dt: float) -> int:
+    """Steps of the pre-roll at ``speed``: PRE_ROLL seconds, fewer where the rail's continuation (sized for the
+    case's fastest speed) ends sooner."""
+    room = pre_roll_length(case)
+    a = case.analysis.acceleration
+    n = math.ceil(PRE_ROLL / dt - 1e-9) if room > 0 else 0
+    while n > 0 and speed * n * dt - a * (n * dt) ** 2 / 2 > room * (1 + 1e-9):
+        n -= 1
+    return n
 
 
 def case_steps(case: Case, speed: float) -> int:
@@ -203,7 +230,7 @@ def size_of_case(case: Case, speeds: list[float]) -> CaseSize:
     n_wheels = len(consist.axle_positions) + WHEELS_PER_VEHICLE * len(consist.vehicles)
     n_running = 2 * (rail_nodes or bridge_nodes)
     n_dof = n_structure + (VEHICLE_DOF + WHEELS_PER_VEHICLE * case.hertz) * len(with_dof)
-    steps = [time_grid(case, v).n_total for v in speeds]
+    steps = [time_grid(case, v).n_total + time_grid(case, v).n_pre for v in speeds]
     table = n_running * n_structure if with_dof else 0
     memory = [DOUBLE * (3.0 * (n + 1) * n_dof + table) for n in steps]
     static = DOUBLE * STATIC_COPIES * n_structure * static_positions(case)[1]

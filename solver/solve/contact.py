@@ -13,9 +13,8 @@ are measured from their equilibrium on a rigid rail).
 The passage starts from the static equilibrium of its initial position (:func:`initial_state`): the vehicles
 are statically determinate, so every wheelset carries exactly P_h; the structure's deflection is
 K_s⁻¹ Σ N_hᵀ P_h, each wheelset sits at y_w = N_h q + r_h, the bogies and car bodies follow from the
-vehicle's stiffness with the wheelsets held there.  Velocities are those of this quasi-static state moving
-with the train (a central difference over the train's position times its speed), accelerations from the
-equations of motion, M ü = F − C u̇ − K u.
+vehicle's stiffness with the wheelsets held there.  Velocities and accelerations are those of this
+quasi-static state moving with the train.
 """
 
 from __future__ import annotations
@@ -90,19 +89,19 @@ def _static_state(model: Model, x_lead: float, irregularity: Irregularity) -> np
     return u
 
 
-def initial_state(model: Model, motion: Motion, irregularity: Irregularity = smooth):
-    """(u, u̇, ü) at t = 0: the static equilibrium of the initial position, moving with the train."""
-    dx = 1e-3 * model.l_run
-    u = _static_state(model, 0.0, irregularity)
-    ahead, behind = (_static_state(model, s, irregularity) for s in (dx, -dx))
-    v = motion.v0 * (ahead - behind) / (2 * dx)
-    veh = model.vehicles
-    n_s = model.n_structure
-    a = np.zeros(model.n_dof)
-    a[:n_s] = spla.spsolve(model.M_s.tocsc(), -(model.C_s @ v[:n_s]))
-    if veh.n_dof:
-        f = -(veh.C @ v[n_s:]) - veh.K @ u[n_s:]
-        a[n_s:] = np.linalg.solve(veh.M, f)
+def initial_state(model: Model, motion: Motion, irregularity: Irregularity = smooth, t0: float = 0.0):
+    """(u, u̇, ü) at ``t0`` [s]: the static equilibrium of the train's position then, moving with the train
+    (central differences over the position: u̇ = v ∂u/∂x, ü = v² ∂²u/∂x² + a ∂u/∂x), the vehicles'
+    accelerations from their equations of motion."""
+    dx = 1e-2 * model.l_run
+    x0, speed = motion.position(t0), motion.speed(t0)
+    u = _static_state(model, x0, irregularity)
+    ahead, behind = (_static_state(model, x0 + s, irregularity) for s in (dx, -dx))
+    slope, curvature = (ahead - behind) / (2 * dx), (ahead - 2 * u + behind) / (dx * dx)
+    v, a = speed * slope, speed ** 2 * curvature + motion.a * slope
+    n_s, veh = model.n_structure, model.vehicles
+    if veh.n_dof:  # the vehicles: from their equations of motion (R_h = P_h), M_v ü = −C_v u̇ − K_v u
+        a[n_s:] = np.linalg.solve(veh.M, -(veh.C @ v[n_s:]) - veh.K @ u[n_s:])
     return u, v, a
 
 

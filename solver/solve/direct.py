@@ -98,10 +98,11 @@ def initial_acceleration(model: Model, motion: Motion, irregularity: Irregularit
 
 
 def march_direct(model: Model, motion: Motion, rule: StepRule, n_steps: int,
-                  irregularity: Irregularity = smooth) -> StateHistory:
-    """Integrate eq. (1) over ``n_steps`` steps of ``rule.dt``, assembling and solving it at every step."""
+                  irregularity: Irregularity = smooth, pre_steps: int = 0) -> StateHistory:
+    """Integrate eq. (1) over ``n_steps`` steps of ``rule.dt``, assembling and solving it at every step (with
+    Hertz contact after ``pre_steps`` steps of pre-roll, which the history leaves out)."""
     if model.case.hertz:
-        return _march_direct_hertz(model, motion, rule, n_steps, irregularity)
+        return _march_direct_hertz(model, motion, rule, n_steps, irregularity, pre_steps)
     c = rule.coefficients
     c0, c1, c2, c3, c4, c5 = c[4:]
     n = model.n_dof
@@ -118,7 +119,7 @@ def march_direct(model: Model, motion: Motion, rule: StepRule, n_steps: int,
 
 
 def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: int,
-                        irregularity: Irregularity) -> StateHistory:
+                        irregularity: Irregularity, pre_steps: int) -> StateHistory:
     """:func:`march_direct` with Hertz contact (module docstring): Newton on the whole system every step."""
     c = rule.coefficients
     c0, c1, c2, c3, c4, c5 = c[4:]
@@ -128,13 +129,14 @@ def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: i
     n, n_s, W = model.n_dof, model.n_structure, veh.n_wheels
     sets = veh.wheelset >= 0
     G, delta0 = veh.hertz_G, veh.delta0
-    history = StateHistory.empty(n_steps, n, rule.dt)
-    u, v, a = initial_state(model, motion, irregularity)
+    history = StateHistory.empty(pre_steps + n_steps, n, rule.dt)
+    t0 = -pre_steps * rule.dt
+    u, v, a = initial_state(model, motion, irregularity, t0)
     history.record(0, u, v, a)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
     tol = TOLERANCE * veh.load.max()
-    for k in range(n_steps):
-        t_eq = (k + rule.tau) * rule.dt
+    for k in range(pre_steps + n_steps):
+        t_eq = t0 + (k + rule.tau) * rule.dt
         x_lead = motion.position(t_eq)
         wheel_shapes(x_lead, model.running_offset, model.l_run, model.running_dofs.shape[0], shapes, element)
         r = irregularity(x_lead + veh.offset)[0]
@@ -160,7 +162,7 @@ def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: i
             raise RuntimeError(f"Hertz contact: Newton did not converge at step {k}")
         advance(c, u, v, a, x)
         history.record(k + 1, u, v, a)
-    return history
+    return history.after(pre_steps)
 
 
 def _hertz(delta: np.ndarray, G: np.ndarray, sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -24,5 +24,9 @@ class StateHistory:
     def time(self) -> np.ndarray:
         return np.arange(self.U.shape[0]) * self.dt
 
+    def after(self, steps: int) -> StateHistory:
+        """The history from step ``steps`` on, its time counted from there."""
+        return StateHistory(self.dt, self.U[steps:], self.V[steps:], self.A[steps:]) if steps else self
+
     def record(self, k: int, u: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
         self.U[k], self.V[k], self.A[k] = u, v, a

@@ -298,7 +298,7 @@ def _blocks_times(blocks, x, out):
 
 
 @njit(cache=True, nogil=True)
-def _march_hertz(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
+def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
                  Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0, U, V, A):
     """The step loop with Hertz contact (module docstring): u, u̇, ü of every step into U, V, A.
     Returns the number of steps whose Newton iteration did not converge."""
@@ -325,7 +325,7 @@ def _march_hertz(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb
     failed = 0
     U[0], V[0], A[0] = u, v, a
     for k in range(n_steps):
-        t_eq = (k + c[1]) * c[0]
+        t_eq = t0 + (k + c[1]) * c[0]
         x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
         wheel_shapes(x_lead, offset, l, n_el, shapes, element)
         history_vectors(c, u, v, a, hM, hC)
@@ -452,10 +452,11 @@ def full_band(X: sp.spmatrix, u: int) -> np.ndarray:
 
 
 def march_woodbury(model: Model, motion: Motion, rule: StepRule, n_steps: int,
-                     irregularity: Irregularity = smooth) -> StateHistory:
-    """Integrate eq. (1) with the constant factorisation and a rank-W update per step."""
+                     irregularity: Irregularity = smooth, pre_steps: int = 0) -> StateHistory:
+    """Integrate eq. (1) with the constant factorisation and a rank-W update per step (with Hertz contact after
+    ``pre_steps`` steps of pre-roll, which the history leaves out)."""
     if model.case.hertz:
-        return _march_woodbury_hertz(model, motion, rule, n_steps, irregularity)
+        return _march_woodbury_hertz(model, motion, rule, n_steps, irregularity, pre_steps)
     f = SpeedFactors(model, rule)
     veh = model.vehicles
     history = StateHistory.empty(n_steps, model.n_dof, rule.dt)
@@ -475,17 +476,19 @@ def march_woodbury(model: Model, motion: Motion, rule: StepRule, n_steps: int,
     return history
 
 
-def _wheel_irregularity(model: Model, motion: Motion, rule: StepRule, n_steps: int, irregularity: Irregularity):
-    """(r, r′, r″) under every wheel at every step's t_eq: (n_steps, W, 3), or a (1, W, 3) dummy when smooth."""
+def _wheel_irregularity(model: Model, motion: Motion, rule: StepRule, n_steps: int, irregularity: Irregularity,
+                        t0: float):
+    """(r, r′, r″) under every wheel at every step's t_eq from ``t0``: (n_steps, W, 3), or a (1, W, 3) dummy
+    when smooth."""
     veh = model.vehicles
     if irregularity is smooth:
         return np.zeros((1, veh.n_wheels, 3)), False
-    t_eq = (np.arange(n_steps) + rule.tau) * rule.dt
+    t_eq = t0 + (np.arange(n_steps) + rule.tau) * rule.dt
     return np.stack(irregularity(motion.position(t_eq)[:, None] + veh.offset[None, :]), axis=-1), True
 
 
 def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: int,
-                          irregularity: Irregularity) -> StateHistory:
+                          irregularity: Irregularity, pre_steps: int) -> StateHistory:
     """:func:`march_woodbury` with Hertz contact (module docstring)."""
     c = rule.coefficients
     c0, c1 = c[4], c[5]
@@ -498,16 +501,17 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     has_sets = bool(np.any(veh.wheelset >= 0))
     Zfull = _inverse_rows(lapack_factor, running) if has_sets else np.zeros((1, model.n_structure))
     Av_inv = np.linalg.inv(veh.blocks_K + c0 * veh.blocks_M + c1 * veh.blocks_C) if veh.n_dof else veh.blocks_M
-    irr, has_irr = _wheel_irregularity(model, motion, rule, n_steps, irregularity)
+    t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
+    irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
     MB, CB = model.cached(f"mass_damping_band_{bw}",
                           lambda: (full_band(model.M_s, bw), full_band(model.C_s, bw)))
-    u0, v0, a0 = initial_state(model, motion, irregularity)
-    history = StateHistory.empty(n_steps, model.n_dof, rule.dt)
+    u0, v0, a0 = initial_state(model, motion, irregularity, t0)
+    history = StateHistory.empty(n_all, model.n_dof, rule.dt)
     G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
-    failed = _march_hertz(c, n_steps, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
+    failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
                           model.n_structure, MB, CB, F, bw, Zfull, run_index, veh.blocks_M, veh.blocks_C, Av_inv,
                           veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
                           TOLERANCE * veh.load.max(), u0, v0, a0, history.U, history.V, history.A)
     if failed:
         raise RuntimeError(f"Hertz contact: Newton did not converge in {failed} steps")
-    return history
+    return history.after(pre_steps)
