@@ -135,6 +135,7 @@ def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: i
     history.record(0, u, v, a)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
     tol = TOLERANCE * veh.load.max()
+    x = u
     for k in range(pre_steps + n_steps):
         t_eq = t0 + (k + rule.tau) * rule.dt
         x_lead = motion.position(t_eq)
@@ -148,11 +149,10 @@ def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: i
                 F0[d[d >= 0]] += veh.load[h] * shapes[h, 0][d >= 0]
         F0[n_s + veh.wheelset[sets]] += veh.load[sets]
         rhs = F0 + M @ (c0 * u + c2 * v + c4 * a) + C @ (c1 * u + c3 * v + c5 * a)
-        x = u.copy()
+        x = x.copy()  # from the last step's solution
         R, k_h = _hertz(delta0 + S @ x - r, G, sets)
         for _ in range(MAX_ITERATIONS):
-            J = A + S.T @ sp.diags(k_h) @ S
-            x = x + spla.spsolve(J.tocsc(), rhs - S.T @ R - A @ x)
+            x = x + spla.spsolve(A + _contact_stiffness(S, k_h), rhs - S.T @ R - A @ x)
             R_new, k_h = _hertz(delta0 + S @ x - r, G, sets)
             change = np.max(np.abs(R_new - R), initial=0.0)
             R = R_new
@@ -163,6 +163,22 @@ def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: i
         advance(c, u, v, a, x)
         history.record(k + 1, u, v, a)
     return history.after(pre_steps)
+
+
+def _contact_stiffness(S: sp.csr_matrix, k_h: np.ndarray) -> sp.csc_matrix:
+    """Σ_h k_h s_h s_hᵀ (the tangent of the contact forces; each s_h has at most five entries)."""
+    rows, cols, vals = [], [], []
+    for h in np.flatnonzero(k_h):
+        span = slice(S.indptr[h], S.indptr[h + 1])
+        dofs, s_h = S.indices[span], S.data[span]
+        rr, cc = np.meshgrid(dofs, dofs, indexing="ij")
+        rows.append(rr.ravel())
+        cols.append(cc.ravel())
+        vals.append((k_h[h] * np.outer(s_h, s_h)).ravel())
+    n = S.shape[1]
+    if not rows:
+        return sp.csc_matrix((n, n))
+    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsc()
 
 
 def _hertz(delta: np.ndarray, G: np.ndarray, sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -6,6 +6,7 @@ acceleration, free rail ends, rail damping, a free-vibration tail and a rail irr
 The direct path costs ~1–3 ms a step, so the cases run with 400 time steps."""
 
 import copy
+import math
 
 import pytest
 from conftest import CASES, case_dict
@@ -43,6 +44,35 @@ def short(name: str, **changes) -> dict:
     return d
 
 
+def hertz(name: str, n_vehicles: int = 1, span: float | None = None, **changes) -> dict:
+    """:func:`short` of ``name`` without the paper preset (so with Hertz contact, the rail continued and the
+    rail mesh of the rules), cut to ``n_vehicles`` and a deck of one ``span`` where given, with 200 steps
+    (``force_time_steps``) and the speeds tested (which size the pre-roll) so the direct path stays cheap."""
+    d = short(name, **changes)
+    d.pop("preset", None)
+    d["analysis"].update(force_time_steps=True, time_steps=200,
+                         speeds={"start": SPEEDS[0], "stop": SPEEDS[1], "step": SPEEDS[1] - SPEEDS[0]})
+    if "train" in d:
+        d["train"]["n_vehicles"] = n_vehicles
+    if span is not None:
+        d["bridges"] = [dict(d["bridges"][0], spans=[span])]
+        start = d["track"]["left_approach"] if d["track"] else 0.0
+        d["monitors"] = [m for m in d["monitors"] if m["on"] == "vehicle"] + [
+            {"name": "deck", "on": "bridge", "x": start + span / 2}] + (
+            [{"name": "rail", "on": "rail", "x": start + span / 2}] if d["track"] else [])
+    if d["track"]:
+        d["track"]["left_approach"] = d["track"]["right_approach"] = 3.0
+        d["monitors"] = [dict(m, x=m["x"] - 21.0) if m["on"] != "vehicle" else m for m in d["monitors"]]
+    return d
+
+
+def _dip(length: float) -> dict:
+    """A profile irregularity: a cosine dip 3 mm deep and 2 m long from x = 4 m (the wheels leave the rail)."""
+    x = [i * 0.05 for i in range(int(length / 0.05) + 1)]
+    r = [1.5e-3 * (1 - math.cos(math.pi * (xi - 4.0))) if 4.0 <= xi <= 6.0 else 0.0 for xi in x]
+    return {"kind": "profile", "x": x, "r": r}
+
+
 SHARED = sorted(p.stem for p in CASES.glob("*.json"))
 
 VARIANTS = {  # id: (case, irregularity)
@@ -66,7 +96,14 @@ VARIANTS = {  # id: (case, irregularity)
     "irregularity-half-series": (short("lou2007-ex2-simple-spans", vehicle_model="half"), sinusoid(5e-4, 7.3)),
     "irregularity-no-track": (short("lou2007-verification"), sinusoid(1e-3, 20.0)),
     "irregularity-moving-force": (short("lou2007-ex1-full", vehicle_model="moving_force"), sinusoid(1e-3, 12.0)),
+    "hertz-full-track-newmark": (hertz("lou2007-ex1-full", n_vehicles=2, span=12.0, analysis={
+        "integrator": {"method": "newmark"}}), smooth),
+    "hertz-half-track-irregularity": (hertz("lou2007-ex1-half", span=12.0), sinusoid(5e-4, 3.7)),
+    "hertz-no-track-accelerating": (hertz("lou2007-verification", n_vehicles=2, analysis={"acceleration": 2.0}),
+                                    smooth),
+    "hertz-moving-force-track": (hertz("lou2007-ex1-full", span=12.0, vehicle_model="moving_force"), smooth),
 }
+VARIANTS["hertz-separation"] = (dict(hertz("lou2007-ex1-full", span=12.0), irregularity=_dip(18.0)), smooth)
 
 
 def peaks(result: dict) -> dict:
