@@ -61,7 +61,8 @@ def solve_history(model: Model, speed: float, path: Path = "woodbury",
     motion = Motion(speed, model.case.analysis.acceleration)
     rule = StepRule.from_case(model.case.analysis.integrator, grid.dt)
     states = _MARCH[path](model, motion, rule, grid.n_total, irregularity, grid.n_pre)
-    return measure(model, states.U, states.V, states.A, states.time, motion, irregularity)
+    return measure(model, states.U, states.V, states.A, states.time, motion, irregularity,
+                   columns=states.columns, contact=states.contact)
 
 
 def solve_speed(model: Model, speed: float, path: Path = "woodbury",

@@ -93,6 +93,17 @@ class Model:
     l_run: float = 0.0  # length of the running elements (the rail's l_r, or the decks' l) [m]
     running_start: float = 0.0  # x of the running surface's first node (< 0 where the rail continues) [m]
 
+    def recorded_dofs(self) -> np.ndarray:
+        """The DOFs the results read where the contact forces come from the solution path: the monitors' nodes
+        and elements (deck and rail) and every vehicle DOF."""
+        dofs = [np.arange(self.n_structure, self.n_dof)]
+        for point in self.monitors:
+            dofs.append(np.array([point.w_dof]))
+            for el, _, _ in point.sides:
+                dofs += [el.own] + ([el.partner] if el.partner is not None else [])
+        out = np.unique(np.concatenate(dofs))
+        return out[out >= 0]
+
     @property
     def running_offset(self) -> np.ndarray:
         """The wheels' offsets measured in the running surface's own x (from its first node) [m]."""

@@ -52,22 +52,32 @@ def _gather(X: np.ndarray, dofs: np.ndarray) -> np.ndarray:
 
 
 def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | None, time: np.ndarray,
-            motion: Motion, irregularity: Irregularity = smooth, static: bool = False) -> Measurements:
+            motion: Motion, irregularity: Irregularity = smooth, static: bool = False,
+            columns: np.ndarray | None = None, contact: np.ndarray | None = None) -> Measurements:
     """Monitor series and contact forces of the states (U, V, A) at ``time``.
 
     ``static=True``: the states are static solutions (V = A = 0) of the structure alone and every wheel on
-    the running surface carries exactly its static load P_h.
+    the running surface carries exactly its static load P_h.  ``columns``: U, V, A hold only some DOFs
+    (``columns[dof]`` the column of each, −1 not kept; :class:`solver.solve.states.StateHistory`), and
+    ``contact`` the contact forces the solution path computed.
     """
     n_s = model.n_structure
-    Us = U[:, :n_s]
-    Vs = V[:, :n_s] if V is not None else None
-    As = A[:, :n_s] if A is not None else None
+    if columns is None:
+        Us = U[:, :n_s]
+        Vs = V[:, :n_s] if V is not None else None
+        As = A[:, :n_s] if A is not None else None
+        structure, vehicle = np.arange(n_s), slice(n_s, None)
+    else:
+        Us, Vs, As = U, V, A
+        structure, vehicle = columns[:n_s], columns[n_s:]
     veh = model.vehicles
     x_lead = motion.position(time)
     shapes, element = wheel_shapes_over_time(x_lead, model.running_offset, model.l_run, model.running_dofs.shape[0])
     on = element >= 0
     wheel_x = x_lead[:, None] + veh.offset[None, :]
-    if static or veh.n_dof == 0:
+    if contact is not None:
+        contact = np.where(on, contact, np.nan)
+    elif static or veh.n_dof == 0:
         contact = np.where(on, veh.load[None, :], np.nan)
     elif model.case.hertz:
         contact = _hertz_contact(model, U, shapes, element, wheel_x, irregularity)
@@ -81,14 +91,16 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
         if point.on == "vehicle":
             if not static:
                 assert A is not None, "dynamic states come with accelerations"
-                series[point.name] = {"displacement": U[:, n_s:] @ point.vehicle_weights,
-                                      "acceleration": A[:, n_s:] @ point.vehicle_weights}
+                series[point.name] = {"displacement": U[:, vehicle] @ point.vehicle_weights,
+                                      "acceleration": A[:, vehicle] @ point.vehicle_weights}
             continue
         zero = np.zeros(len(time))
-        disp = Us[:, point.w_dof] if point.w_dof >= 0 else zero
-        acc = As[:, point.w_dof] if (point.w_dof >= 0 and As is not None) else zero
+        w = structure[point.w_dof] if point.w_dof >= 0 else -1
+        disp = Us[:, w] if w >= 0 else zero
+        acc = As[:, w] if (w >= 0 and As is not None) else zero
         series[point.name] = {"displacement": disp, "acceleration": acc,
-                              "moment": _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(contact))}
+                              "moment": _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(contact),
+                                                structure)}
     return Measurements(time, series, contact, wheel_x)
 
 
@@ -146,18 +158,20 @@ def _contact_forces(U, V, A, shapes, element, running_dofs, n_s, speed, accel, r
     return R
 
 
-def _moment(point: MonitorPoint, Us, Vs, As, shapes, element, contact) -> np.ndarray:
+def _moment(point: MonitorPoint, Us, Vs, As, shapes, element, contact, structure) -> np.ndarray:
     if len(point.sides) == 1:  # a beam end (pinned or free, rotation free): M = −EI w″ = 0 exactly; the
         return np.zeros(Us.shape[0])  # end force would give only round-off (and Wilson-θ's residual)
     sides = []
     for el, row, sign in point.sides:
-        f = _gather(Us, el.own) @ el.K_own[row]
+        own = np.where(el.own >= 0, structure[np.maximum(el.own, 0)], -1)
+        f = _gather(Us, own) @ el.K_own[row]
         if Vs is not None:
-            f = f + _gather(Vs, el.own) @ el.C_own[row] + _gather(As, el.own) @ el.M_own[row]
+            f = f + _gather(Vs, own) @ el.C_own[row] + _gather(As, own) @ el.M_own[row]
         if el.partner is not None:
-            f = f + _gather(Us, el.partner) @ el.K_partner[row]
+            partner = np.where(el.partner >= 0, structure[np.maximum(el.partner, 0)], -1)
+            f = f + _gather(Us, partner) @ el.K_partner[row]
             if Vs is not None:
-                f = f + _gather(Vs, el.partner) @ el.C_partner[row]
+                f = f + _gather(Vs, partner) @ el.C_partner[row]
         if el.running >= 0:
             f = f - np.sum(np.where(element == el.running, shapes[:, :, 0, row] * contact, 0.0), axis=1)
         sides.append(sign * f)

@@ -285,6 +285,56 @@ def _march(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, 
         U[k + 1], V[k + 1], A[k + 1] = u, v, a
 
 
+def profile_reach(F: np.ndarray) -> np.ndarray:
+    """Per row of the row-stored banded factor of :func:`banded_factor`, the last k with U[i, i + k] ≠ 0: the
+    factor's profile (rail rows away from the decks reach 3 columns, not the whole band)."""
+    nonzero = F[:, 1:] != 0.0
+    last = F.shape[1] - 1 - np.argmax(nonzero[:, ::-1], axis=1)
+    return np.where(nonzero.any(axis=1), last, 0).astype(np.int64)
+
+
+@njit(cache=True, nogil=True)
+def profile_solve(F: np.ndarray, reach: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
+    """:func:`banded_solve` over each row's profile only (``reach`` of :func:`profile_reach`)."""
+    n, u = b.size, F.shape[1] - 1
+    y = np.zeros(n + u)
+    y[:n] = b
+    for i in range(n):
+        yi = y[i] * F[i, 0]
+        y[i] = yi
+        for k in range(1, reach[i] + 1):
+            y[i + k] -= F[i, k] * yi
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(1, reach[i] + 1):
+            s -= F[i, k] * y[i + k]
+        y[i] = s * F[i, 0]
+    x[:] = y[:n]
+
+
+@njit(cache=True, nogil=True)
+def csr_product(indptr, indices, data, x, out) -> None:
+    """out = X x for X in CSR storage."""
+    for i in range(out.size):
+        s = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            s += data[p] * x[indices[p]]
+        out[i] = s
+
+
+@njit(cache=True)
+def _table_entry(Zfull, run_index, N_i, d_i, N_j, d_j):
+    """N_i A_ss0⁻¹ N_jᵀ from the tabulated rows (the rows at d_j, read at the columns d_i)."""
+    s = 0.0
+    for q in range(4):
+        if d_j[q] >= 0:
+            row = Zfull[run_index[d_j[q]]]
+            for p in range(4):
+                if d_i[p] >= 0:
+                    s += N_i[p] * N_j[q] * row[d_i[p]]
+    return s
+
+
 @njit(cache=True)
 def _blocks_times(blocks, x, out):
     """out = blockdiag(blocks) x for (n_blocks, nb, nb) vehicle blocks."""
@@ -298,10 +348,12 @@ def _blocks_times(blocks, x, out):
 
 
 @njit(cache=True, nogil=True)
-def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
-                 Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0, U, V, A):
-    """The step loop with Hertz contact (module docstring): u, u̇, ü of every step into U, V, A.
-    Returns the number of steps whose Newton iteration did not converge."""
+def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, M_csr, C_csr, cb, reach, Zfull, run_index,
+                 Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0,
+                 keep, r_rec, U, V, A, R_rec):
+    """The step loop with Hertz contact (module docstring): u, u̇, ü of the DOFs ``keep`` at every step into
+    U, V, A, and the contact force of every wheel at every step (from the state then, r_rec the irregularity
+    under each wheel) into R_rec.  Returns the number of steps whose Newton iteration did not converge."""
     n = a0.size
     n_v = n - n_s
     nb = Mv.shape[1] if Mv.shape[0] > 0 else 1
@@ -310,6 +362,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB
     u, v, a = u0.copy(), v0s.copy(), a0.copy()
     hM, hC, u_eq = np.zeros(n), np.zeros(n), np.zeros(n)
     r_s, r_v, w_v = np.zeros(n_s), np.zeros(n_v), np.zeros(n_v)
+    f_s, dx_s = np.zeros(n_s), np.zeros(n_s)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
     hz = np.zeros(W, dtype=np.int64)  # the wheels on Hertz springs
     n_hz = 0
@@ -317,23 +370,25 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB
         if wheelset[h] >= 0:
             hz[n_hz] = h
             n_hz += 1
-    ZN = np.zeros((n_hz, n_s))
     Gf = np.zeros((n_hz, n_hz))
     d_free, delta, R, kH = np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz)
     for i in range(n_hz):
         delta[i] = delta0[hz[i]]
     failed = 0
-    U[0], V[0], A[0] = u, v, a
+    _record(u, v, a, keep, t0, v0, accel, offset, l, running_dofs, n_s, wheelset, load, G, delta0, r_rec[0],
+            shapes, element, U[0], V[0], A[0], R_rec[0])
     for k in range(n_steps):
         t_eq = t0 + (k + c[1]) * c[0]
         x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
         wheel_shapes(x_lead, offset, l, n_el, shapes, element)
         history_vectors(c, u, v, a, hM, hC)
-        band_product(MB, CB, bw, hM[:n_s], hC[:n_s], r_s)
+        csr_product(M_csr[0], M_csr[1], M_csr[2], hM[:n_s], r_s)
+        csr_product(C_csr[0], C_csr[1], C_csr[2], hC[:n_s], f_s)
+        r_s += f_s
         for h in range(W):  # bare axle forces: P_h on the rail
             if wheelset[h] < 0 and element[h] >= 0:
                 _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], r_s)
-        banded_solve(cb, bw, r_s, u_eq[:n_s])
+        profile_solve(cb, reach, r_s, u_eq[:n_s])
         if n_v > 0:
             _blocks_times(Mv, hM[n_s:], r_v)
             _blocks_times(Cv, hC[n_s:], w_v)
@@ -343,20 +398,20 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB
             _blocks_times(Av_inv, r_v, w_v)
             u_eq[n_s:] = w_v
         x_s = u_eq[:n_s]
-        for i in range(n_hz):  # free compressions, influence rows and the flexibility G
+        for i in range(n_hz):  # free compressions and the flexibility G
             h = hz[i]
             r0 = irr[k, h, 0] if has_irr else 0.0
             d_free[i] = delta0[h] + u_eq[n_s + wheelset[h]] - r0
             if element[h] >= 0:
-                d = running_dofs[element[h]]
-                d_free[i] -= _dot_dofs(shapes[h, 0], d, x_s)
-                _influence_rows(Zfull, run_index, d, shapes[h, 0], ZN[i])
-            else:
-                ZN[i, :] = 0.0
-        for i in range(n_hz):
-            h = hz[i]
-            for j in range(n_hz):
-                g = _dot_dofs(shapes[h, 0], running_dofs[element[h]], ZN[j]) if element[h] >= 0 else 0.0
+                d_free[i] -= _dot_dofs(shapes[h, 0], running_dofs[element[h]], x_s)
+        for j in range(n_hz):  # j outer: wheel j's tabulated rows stay in cache
+            hj = hz[j]
+            for i in range(n_hz):
+                h = hz[i]
+                g = 0.0
+                if element[h] >= 0 and element[hj] >= 0:
+                    g = _table_entry(Zfull, run_index, shapes[h, 0], running_dofs[element[h]], shapes[hj, 0],
+                                     running_dofs[element[hj]])
                 b = wheel_block[h]
                 if wheel_block[hz[j]] == b:
                     g += Av_inv[b, wheelset[h] - nb * b, wheelset[hz[j]] - nb * b]
@@ -385,16 +440,40 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB
                 break
         if not converged:
             failed += 1
+        f_s[:] = 0.0  # x_s = A_ss0⁻¹ (r_s + Σ N_jᵀ R_j): a second solve
         for i in range(n_hz):
             h = hz[i]
-            x_s += R[i] * ZN[i]
+            if element[h] >= 0:
+                _scatter_dofs(R[i], shapes[h, 0], running_dofs[element[h]], f_s)
+        profile_solve(cb, reach, f_s, dx_s)
+        x_s += dx_s
+        for i in range(n_hz):
+            h = hz[i]
             b = wheel_block[h]
             col = wheelset[h] - nb * b
             for p in range(nb):
                 u_eq[n_s + nb * b + p] -= R[i] * Av_inv[b, p, col]
         advance(c, u, v, a, u_eq)
-        U[k + 1], V[k + 1], A[k + 1] = u, v, a
+        _record(u, v, a, keep, t0 + (k + 1) * c[0], v0, accel, offset, l, running_dofs, n_s, wheelset, load, G,
+                delta0, r_rec[k + 1], shapes, element, U[k + 1], V[k + 1], A[k + 1], R_rec[k + 1])
     return failed
+
+
+@njit(cache=True)
+def _record(u, v, a, keep, t, v0, accel, offset, l, running_dofs, n_s, wheelset, load, G, delta0, r, shapes,
+            element, U, V, A, R):
+    """The kept DOFs of the state at t, and every wheel's contact force then (P_h for bare axle forces)."""
+    for i in range(keep.size):
+        U[i], V[i], A[i] = u[keep[i]], v[keep[i]], a[keep[i]]
+    wheel_shapes(v0 * t + 0.5 * accel * t * t, offset, l, running_dofs.shape[0], shapes, element)
+    for h in range(offset.size):
+        if wheelset[h] < 0:
+            R[h] = load[h]
+            continue
+        d = delta0[h] + u[n_s + wheelset[h]] - r[h]
+        if element[h] >= 0:
+            d -= _dot_dofs(shapes[h, 0], running_dofs[element[h]], u)
+        R[h] = hertz_force(d, G[h])
 
 
 class SpeedFactors:
@@ -503,15 +582,24 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     Av_inv = np.linalg.inv(veh.blocks_K + c0 * veh.blocks_M + c1 * veh.blocks_C) if veh.n_dof else veh.blocks_M
     t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
     irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
-    MB, CB = model.cached(f"mass_damping_band_{bw}",
-                          lambda: (full_band(model.M_s, bw), full_band(model.C_s, bw)))
+    M_csr, C_csr = ((X.indptr.astype(np.int64), X.indices.astype(np.int64), X.data) for X in (model.M_s.tocsr(),
+                                                                                         model.C_s.tocsr()))
     u0, v0, a0 = initial_state(model, motion, irregularity, t0)
-    history = StateHistory.empty(n_all, model.n_dof, rule.dt)
+    keep = model.recorded_dofs()
+    columns = np.full(model.n_dof, -1, dtype=np.int64)
+    columns[keep] = np.arange(keep.size)
+    history = StateHistory.empty(n_all, keep.size, rule.dt)
+    history.columns, history.contact = columns, np.zeros((n_all + 1, veh.n_wheels))
+    t_rec = t0 + np.arange(n_all + 1) * rule.dt
+    r_rec = np.ascontiguousarray(np.broadcast_to(
+        irregularity(motion.position(t_rec)[:, None] + veh.offset[None, :])[0], (n_all + 1, veh.n_wheels)))
     G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
     failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
-                          model.n_structure, MB, CB, F, bw, Zfull, run_index, veh.blocks_M, veh.blocks_C, Av_inv,
+                          model.n_structure, M_csr, C_csr, F, profile_reach(F), Zfull, run_index, veh.blocks_M,
+                          veh.blocks_C, Av_inv,
                           veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
-                          TOLERANCE * veh.load.max(), u0, v0, a0, history.U, history.V, history.A)
+                          TOLERANCE * veh.load.max(), u0, v0, a0, keep, r_rec, history.U, history.V, history.A,
+                          history.contact)
     if failed:
         raise RuntimeError(f"Hertz contact: Newton did not converge in {failed} steps")
     return history.after(pre_steps)

@@ -1,0 +1,100 @@
+"""Example 1 with the default model (Hertz contact, the rail continued, the rail mesh and time step of the rules)
+against itself refined: Δt/4 (4× the steps) and the deck and rail elements halved, at 60, 104 and 150 m/s; and
+beside the paper preset (issue 9, item 8).  Prints a table and writes bench/results/vehicle_convergence.json.
+
+    python scripts/vehicle_convergence.py [--speeds 60,104,150]
+
+Quantities: bridge and rail displacement and moment at midspan (max |·|), car-body accelerations (max |a| of
+every car-body monitor), contact force over the bridges (max and min, as a change in % of P).  Each speed solves
+a model with ≈ 3800 DOF over ≈ 5000 steps (base), 20 000 (Δt/4) or ≈ 10 000 with twice the DOF (l/2): about
+a minute a speed on an idle core; memory ≈ 2 GB at the finest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+from solver import build_model, parse_case, solve_speed  # noqa: E402
+from solver.case.size import rail_element_length  # noqa: E402
+from solver.sweep import time_grid  # noqa: E402
+
+CASE = ROOT / "examples" / "cases" / "lou2007-ex1-full.json"
+TOLERANCE = {"bridge": 0.5, "rail": 1.0, "car": 3.0, "contact": 3.0}  # % (contact: % of P)
+
+
+def variants(speed: float) -> dict[str, dict]:
+    paper = json.loads(CASE.read_text())
+    paper.pop("$schema", None)
+    base = copy.deepcopy(paper)
+    base.pop("preset")
+    n = time_grid(build_model(parse_case(base)), speed).n_passage
+    fine_time = copy.deepcopy(base)
+    fine_time["analysis"].update(time_steps=4 * n, force_time_steps=True)
+    fine_mesh = copy.deepcopy(base)
+    fine_mesh["mesh"] = {"element_length": base["mesh"]["element_length"] / 2,
+                         "rail_element_length": rail_element_length(parse_case(base)) / 2}
+    return {"paper": paper, "default": base, "dt/4": fine_time, "l/2": fine_mesh}
+
+
+def quantities(result: dict) -> dict[str, float]:
+    m = result["monitors"]
+    out = {}
+    for name in ("bridge_mid", "rail_mid"):
+        out[f"{name} displacement"] = max(abs(v) for v in m[name]["displacement"].values())
+        out[f"{name} moment"] = max(abs(v) for v in m[name]["moment"].values())
+    out["bridge_mid acceleration"] = m["bridge_mid"]["acceleration"]["max_abs"]
+    for name, block in m.items():
+        if name.startswith("car"):
+            out[f"{name} acceleration"] = block["acceleration"]["max_abs"]
+    out["contact max"], out["contact min"] = result["contact"]["max"], result["contact"]["min"]
+    return out
+
+
+def change(q: str, value: float, reference: float, P: float) -> float:
+    """Relative change in % (of P for contact forces)."""
+    if q.startswith("contact"):
+        return 100 * (value - reference) / P
+    return 100 * (value - reference) / abs(reference)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--speeds", default="60,104,150")
+    args = parser.parse_args()
+    speeds = [float(s) for s in args.speeds.split(",")]
+    report = {"speeds": speeds, "tolerance_percent": TOLERANCE, "runs": {}}
+    for v in speeds:
+        runs = {}
+        for label, case in variants(v).items():
+            start = time.perf_counter()
+            model = build_model(parse_case(case))
+            result = solve_speed(model, v)
+            runs[label] = {"quantities": quantities(result), "n_dof": model.n_dof, "time_steps": result["time_steps"],
+                           "seconds": time.perf_counter() - start}
+            print(f"{v:g} m/s {label}: {model.n_dof} DOF, {result['time_steps']} steps, "
+                  f"{runs[label]['seconds']:.1f} s", file=sys.stderr, flush=True)
+        P = float(model.vehicles.load.max())
+        base = runs["default"]["quantities"]
+        for label in ("paper", "dt/4", "l/2"):
+            runs[label]["change_percent"] = {q: change(q, runs[label]["quantities"][q], base[q], P) for q in base}
+        report["runs"][str(v)] = runs
+        print(f"\n{v:g} m/s: change of the default model's peaks [%, contact in % of P]")
+        print(f"| quantity | default | Δt/4 | l/2 | paper preset |\n|---|---|---|---|---|")
+        for q in base:
+            print(f"| {q} | {base[q]:.5g} | " + " | ".join(f"{runs[k]['change_percent'][q]:+.2f}"
+                                                      for k in ("dt/4", "l/2", "paper")) + " |")
+    out = ROOT / "bench" / "results" / "vehicle_convergence.json"
+    out.write_text(json.dumps(report, indent=1))
+    print(f"\nwrote {out.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
