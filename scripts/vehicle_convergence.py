@@ -86,7 +86,7 @@ def main() -> int:
             runs[label]["change_percent"] = {q: change(q, runs[label]["quantities"][q], base[q], P) for q in base}
         report["runs"][str(v)] = runs
         print(f"\n{v:g} m/s: change of the default model's peaks [%, contact in % of P]")
-        print(f"| quantity | default | Δt/4 | l/2 | paper preset |\n|---|---|---|---|---|")
+        print("| quantity | default | Δt/4 | l/2 | paper preset |\n|---|---|---|---|---|")
         for q in base:
             print(f"| {q} | {base[q]:.5g} | " + " | ".join(f"{runs[k]['change_percent'][q]:+.2f}"
                                                       for k in ("dt/4", "l/2", "paper")) + " |")

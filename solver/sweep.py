@@ -23,7 +23,7 @@ import numpy as np
 import scipy.linalg
 
 from solver.case import Case, train_cases, uses_modal
-from solver.case.size import TimeGrid, static_positions
+from solver.case.size import TimeGrid, static_positions, time_step_warning
 from solver.case.size import time_grid as case_time_grid
 from solver.model import Model, build_model
 from solver.model.irregularity import Irregularity, shortest_wavelength
@@ -84,6 +84,8 @@ def solve_speed(model: Model, speed: float, path: Path = "woodbury",
     over_bridges = on_track & (m.wheel_x >= start - 1e-9) & (m.wheel_x <= end + 1e-9)
     contact, contact_track = extremes_or_none(m.contact[over_bridges]), extremes_or_none(m.contact[on_track])
     warnings = _speed_warnings(model, speed, grid.dt, contact["min"], contact_track["min"])
+    if model.case.hertz:
+        warnings += separation_warnings(model, m)
     return {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, m.monitors,
             grid.dt), "contact": contact, "contact_track": contact_track, "warnings": warnings}
 
@@ -128,7 +130,8 @@ def extremes_or_none(x: np.ndarray) -> dict:
 def _speed_warnings(model: Model, speed: float, dt: float, contact_min: float | None,
                     track_contact_min: float | None) -> list[dict]:
     """Warnings at one speed, each ``{"code", "text"}``; the results document groups them over speeds."""
-    out = []
+    step = time_step_warning(model.case, speed)
+    out = [step] if step else []
     for mode in model.modes:
         f = mode.omega / (2 * np.pi)
         band = filter_cutoff_hz(f)  # max(30 Hz, 1.5 f1, f3): the band the time step must resolve
@@ -151,6 +154,35 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact_min: float | 
                     "text": "the wheel–rail contact force drops below zero on the approaches (where wheels enter "
                             "and leave the modelled track, a model boundary), not over the bridges"})
     return out
+
+
+#: Losses of contact named one by one in a speed's warning (the rest are counted).
+NAMED_LOSSES = 5
+
+
+def contact_losses(model: Model, m: Measurements) -> list[dict]:
+    """Every interval over which a wheelset's Hertz force is zero on the modelled track: ``{"wheel", "vehicle",
+    "x" [m] where it leaves the rail, "duration" [s]}`` in order of time."""
+    out = []
+    lost = m.contact == 0.0  # NaN (off the modelled track) is not a loss
+    dt = float(m.time[1] - m.time[0]) if m.time.size > 1 else 0.0
+    for h in range(lost.shape[1]):
+        edges = np.diff(np.concatenate([[0], lost[:, h].astype(np.int8), [0]]))
+        for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+            out.append({"wheel": h, "vehicle": int(model.vehicles.wheel_vehicle[h]), "time": float(m.time[start]),
+                        "x": float(m.wheel_x[start, h]), "duration": (stop - start) * dt})
+    return sorted(out, key=lambda loss: loss["time"])
+
+
+def separation_warnings(model: Model, m: Measurements) -> list[dict]:
+    """A ``wheel_separation`` warning naming where wheels leave the rail (Hertz contact), or none."""
+    losses = contact_losses(model, m)
+    if not losses:
+        return []
+    named = "; ".join(f"wheel {loss['wheel']} (vehicle {loss['vehicle']}) at x = {loss['x']:.2f} m for "
+                      f"{loss['duration'] * 1e3:.3g} ms" for loss in losses[:NAMED_LOSSES])
+    more = f" and {len(losses) - NAMED_LOSSES} more" if len(losses) > NAMED_LOSSES else ""
+    return [{"code": "wheel_separation", "text": f"wheels leave the rail (the Hertz force is zero): {named}{more}"}]
 
 
 def static_reference(model: Model) -> dict:

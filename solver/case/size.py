@@ -189,6 +189,27 @@ def time_grid(case: Case, speed: float) -> TimeGrid:
     return TimeGrid(dt, n, n + tail, _pre_roll_steps(case, speed, dt))
 
 
+def time_step_warning(case: Case, speed: float) -> dict | None:
+    """``{"code", "text"}`` where the contact model's time-step rule changed the case's steps at ``speed``
+    (``dt_refined``) or would have and ``force_time_steps`` kept them (``coarse_dt_contact``); else None."""
+    rule = contact_time_step(case, speed)
+    if rule is None:
+        return None
+    T = passage_time(case, speed, passage_length(case))
+    asked, needed = case_steps(case, speed), math.ceil(T / rule - 1e-9)
+    if needed <= asked:
+        return None
+    why = (f"Δt ≤ {rule * 1e3:.3g} ms: {STEPS_PER_ELEMENT} steps per rail element of {rail_element_length(case):.4g} m "
+           f"and {STEPS_PER_PERIOD} per period of a wheelset on its Hertz springs")
+    if case.analysis.force_time_steps:
+        return {"code": "coarse_dt_contact", "text": (
+            f"the case's {asked} steps (Δt = {T / asked * 1e3:.3g} ms) are kept (force_time_steps) although the "
+            f"contact model asks for {needed} ({why}): contact forces and car-body accelerations are coarse")}
+    return {"code": "dt_refined", "text": (
+        f"the case's {asked} steps (Δt = {T / asked * 1e3:.3g} ms) were refined to {needed} for the contact model "
+        f"({why}); give analysis.force_time_steps to keep them")}
+
+
 def _pre_roll_steps(case: Case, speed: float, dt: float) -> int:
     """Steps of the pre-roll at ``speed``: PRE_ROLL seconds, fewer where the rail's continuation (sized for the
     case's fastest speed) ends sooner."""
