@@ -11,7 +11,10 @@ threads), with the peak resident memory of the process, from ``wait4``.
 
 Commands (:data:`COMMANDS`):
 * ``validate`` — ``ttbi validate`` of Example 1 (examples/cases/lou2007-ex1-full.json);
-* ``ex1-w1``, ``ex1-w2`` — ``ttbi sweep`` of Example 1 (96 speeds × 2000 steps) with 1 and 2 workers;
+* ``ex1-w1``, ``ex1-w2`` — ``ttbi sweep`` of Example 1 (96 speeds × 2000 steps, the paper preset) with 1 and 2
+  workers;
+* ``ex1-defaults-w2`` — the same case with the default model (bench/cases/lou2007-ex1-defaults.json: Hertz
+  contact, the rail continued, the rail mesh and time step of the rules), 2 workers;
 * ``hslm-w1``, ``hslm-w2`` — ``ttbi sweep`` of bench/cases/hslm-a-20m-envelope.json, the HSLM-A1…A10
   envelope on the 20 m span of bench/bench_hslm.py (one case listing the ten trains, ``"solution": "auto"``,
   57 speeds).
@@ -36,6 +39,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 EX1 = ROOT / "examples" / "cases" / "lou2007-ex1-full.json"
 HSLM = ROOT / "bench" / "cases" / "hslm-a-20m-envelope.json"
+EX1_DEFAULTS = ROOT / "bench" / "cases" / "lou2007-ex1-defaults.json"
 RESULTS = ROOT / "bench" / "results" / "bench_process.json"
 
 
@@ -45,6 +49,7 @@ COMMANDS = {
     "validate": ["validate", str(EX1)],
     "ex1-w1": [*_SWEEP, "1", str(EX1)],
     "ex1-w2": [*_SWEEP, "2", str(EX1)],
+    "ex1-defaults-w2": [*_SWEEP, "2", str(EX1_DEFAULTS)],
     "hslm-w1": [*_SWEEP, "1", str(HSLM)],
     "hslm-w2": [*_SWEEP, "2", str(HSLM)],
 }
