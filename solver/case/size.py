@@ -39,8 +39,8 @@ RUN_OUT = 7.0
 #: STEPS_PER_PERIOD steps per period of a wheelset on its Hertz springs over the rail on its bed.
 STEPS_PER_ELEMENT = 4
 STEPS_PER_PERIOD = 10
-#: With Hertz contact the train rolls PRE_ROLL seconds on the rail's continuation before t = 0 (leading axle at
-#: x = 0), from the static equilibrium there, so that the start-up has died out when the passage begins.
+#: Outside the paper preset the train rolls PRE_ROLL seconds on the rail's continuation before t = 0 (leading
+#: axle at x = 0), from the static equilibrium there, so that the start-up has died out when the passage begins.
 PRE_ROLL = 0.1
 GRAVITY = 9.81  # m/s² (solver.model.vehicles.G)
 STATIC_COPIES = 3  # n_s × positions arrays alive at once in the static reference (loads, displacements, measures)
@@ -139,7 +139,7 @@ def continuation(case: Case) -> tuple[int, int]:
 
 def pre_roll_length(case: Case) -> float:
     """How far the train rolls before t = 0 at the case's fastest initial speed [m] (0: none)."""
-    if case.paper or case.track is None or not case.hertz:
+    if case.paper or case.track is None:
         return 0.0
     v = case.analysis.speeds.stop
     a = case.analysis.acceleration

@@ -86,21 +86,32 @@ def _static_state(model: Model, x_lead: float, irregularity: Irregularity) -> np
         u_v[w] = y[sets]
         u_v[others] = np.linalg.solve(K[np.ix_(others, others)], -K[np.ix_(others, w)] @ y[sets])
         u[model.n_structure:] = u_v
+    elif veh.n_dof:  # rigid contact: the wheels at y, the bogies on the primary springs, K_v u_v = Σ b_h k_p y_h
+        f = np.zeros(veh.n_dof)
+        sprung = np.flatnonzero(veh.bogie_y >= 0)
+        np.add.at(f, veh.bogie_y[sprung], veh.k_p[sprung] * y[sprung])
+        np.add.at(f, veh.bogie_theta[sprung], veh.arm[sprung] * veh.k_p[sprung] * y[sprung])
+        u[model.n_structure:] = np.linalg.solve(veh.K, f)
     return u
 
 
 def initial_state(model: Model, motion: Motion, irregularity: Irregularity = smooth, t0: float = 0.0):
     """(u, u̇, ü) at ``t0`` [s]: the static equilibrium of the train's position then, moving with the train
-    (central differences over the position: u̇ = v ∂u/∂x, ü = v² ∂²u/∂x² + a ∂u/∂x), the vehicles'
-    accelerations from their equations of motion."""
+    (differences over the position: u̇ = v ∂u/∂x, ü = v² ∂²u/∂x² + a ∂u/∂x), with Hertz contact the
+    vehicles' accelerations from their equations of motion.  With rigid contact the wheels sit on the rail and
+    the vehicles on their primary springs over them."""
     dx = 1e-2 * model.l_run
     x0, speed = motion.position(t0), motion.speed(t0)
     u = _static_state(model, x0, irregularity)
-    ahead, behind = (_static_state(model, x0 + s, irregularity) for s in (dx, -dx))
-    slope, curvature = (ahead - behind) / (2 * dx), (ahead - 2 * u + behind) / (dx * dx)
+    if model.running_start < 0:  # on the rail's continuation: central differences
+        ahead, behind = (_static_state(model, x0 + s, irregularity) for s in (dx, -dx))
+        slope, curvature = (ahead - behind) / (2 * dx), (ahead - 2 * u + behind) / (dx * dx)
+    else:  # the leading wheel comes onto the running surface at x = 0 (a kink): from behind
+        behind, further = (_static_state(model, x0 - s, irregularity) for s in (dx, 2 * dx))
+        slope, curvature = (u - behind) / dx, (u - 2 * behind + further) / (dx * dx)
     v, a = speed * slope, speed ** 2 * curvature + motion.a * slope
     n_s, veh = model.n_structure, model.vehicles
-    if veh.n_dof:  # the vehicles: from their equations of motion (R_h = P_h), M_v ü = −C_v u̇ − K_v u
+    if veh.n_dof and model.case.hertz:  # the vehicles from their equations of motion (R_h = P_h)
         a[n_s:] = np.linalg.solve(veh.M, -(veh.C @ v[n_s:]) - veh.K @ u[n_s:])
     return u, v, a
 

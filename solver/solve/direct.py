@@ -99,23 +99,34 @@ def initial_acceleration(model: Model, motion: Motion, irregularity: Irregularit
 
 def march_direct(model: Model, motion: Motion, rule: StepRule, n_steps: int,
                   irregularity: Irregularity = smooth, pre_steps: int = 0) -> StateHistory:
-    """Integrate eq. (1) over ``n_steps`` steps of ``rule.dt``, assembling and solving it at every step (with
-    Hertz contact after ``pre_steps`` steps of pre-roll, which the history leaves out)."""
+    """Integrate eq. (1) over ``n_steps`` steps of ``rule.dt``, assembling and solving it at every step (after
+    ``pre_steps`` steps of pre-roll, which the history leaves out)."""
     if model.case.hertz:
         return _march_direct_hertz(model, motion, rule, n_steps, irregularity, pre_steps)
     c = rule.coefficients
     c0, c1, c2, c3, c4, c5 = c[4:]
     n = model.n_dof
-    history = StateHistory.empty(n_steps, n, rule.dt)
-    u, v, a = np.zeros(n), np.zeros(n), initial_acceleration(model, motion, irregularity)
+    t0 = -pre_steps * rule.dt
+    history = StateHistory.empty(pre_steps + n_steps, n, rule.dt)
+    u, v, a = rigid_start(model, motion, irregularity, t0)
     history.record(0, u, v, a)
-    for k in range(n_steps):
-        t_eq = (k + rule.tau) * rule.dt
+    for k in range(pre_steps + n_steps):
+        t_eq = t0 + (k + rule.tau) * rule.dt
         M, C, K, F = assemble_system(model, motion.position(t_eq), motion.speed(t_eq), motion.a, irregularity)
         rhs = F + M @ (c0 * u + c2 * v + c4 * a) + C @ (c1 * u + c3 * v + c5 * a)
         advance(c, u, v, a, spla.spsolve((K + c0 * M + c1 * C).tocsc(), rhs))
         history.record(k + 1, u, v, a)
-    return history
+    return history.after(pre_steps)
+
+
+def rigid_start(model: Model, motion: Motion, irregularity: Irregularity, t0: float):
+    """(u, u̇, ü) at ``t0`` with rigid contact: under the paper preset at rest with ü(0) of
+    :func:`initial_acceleration` (the paper's start), otherwise the static equilibrium moving with the train
+    (:func:`solver.solve.contact.initial_state`)."""
+    if model.case.paper:
+        n = model.n_dof
+        return np.zeros(n), np.zeros(n), initial_acceleration(model, motion, irregularity)
+    return initial_state(model, motion, irregularity, t0)
 
 
 def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: int,

@@ -48,7 +48,7 @@ from solver.model import Model
 from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
 from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, hertz_force, hertz_stiffness, initial_state
-from solver.solve.direct import initial_acceleration
+from solver.solve.direct import rigid_start
 from solver.solve.integrators import StepRule, advance, history_vectors
 from solver.solve.states import StateHistory
 
@@ -181,15 +181,15 @@ def _influence_rows(Zfull, run_index, dofs, N, out):
 
 
 @njit(cache=True, nogil=True)
-def _march(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
+def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
            Mv, Cv, Av_inv, wheel_block, load, m_w, k_p, c_p, bogie_y, bogie_th, arm,
-           Binv, D, irr, has_irr, a0, U, V, A):
+           Binv, D, irr, has_irr, u0, v0s, a0, U, V, A):
     """The step loop (module docstring): u, u̇, ü of every step into U, V, A (rows 0..n_steps)."""
     n = a0.size
     n_v = n - n_s
     W = offset.size
     n_el = running_dofs.shape[0]
-    u, v, a = np.zeros(n), np.zeros(n), a0.copy()
+    u, v, a = u0.copy(), v0s.copy(), a0.copy()
     hM, hC, u_eq = np.zeros(n), np.zeros(n), np.zeros(n)
     r_s, r_v, w_v = np.zeros(n_s), np.zeros(n_v), np.zeros(n_v)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
@@ -199,7 +199,7 @@ def _march(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, 
     c0, c1 = c[4], c[5]
     U[0], V[0], A[0] = u, v, a
     for k in range(n_steps):
-        t_eq = (k + c[1]) * c[0]
+        t_eq = t0 + (k + c[1]) * c[0]
         x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
         speed = v0 + accel * t_eq
         wheel_shapes(x_lead, offset, l, n_el, shapes, element)
@@ -532,27 +532,23 @@ def full_band(X: sp.spmatrix, u: int) -> np.ndarray:
 
 def march_woodbury(model: Model, motion: Motion, rule: StepRule, n_steps: int,
                      irregularity: Irregularity = smooth, pre_steps: int = 0) -> StateHistory:
-    """Integrate eq. (1) with the constant factorisation and a rank-W update per step (with Hertz contact after
-    ``pre_steps`` steps of pre-roll, which the history leaves out)."""
+    """Integrate eq. (1) with the constant factorisation and a rank-W update per step (after ``pre_steps``
+    steps of pre-roll, which the history leaves out)."""
     if model.case.hertz:
         return _march_woodbury_hertz(model, motion, rule, n_steps, irregularity, pre_steps)
     f = SpeedFactors(model, rule)
     veh = model.vehicles
-    history = StateHistory.empty(n_steps, model.n_dof, rule.dt)
-    has_irr = irregularity is not smooth
-    if has_irr:
-        t_eq = (np.arange(n_steps) + rule.tau) * rule.dt
-        irr = np.stack(irregularity(motion.position(t_eq)[:, None] + veh.offset[None, :]), axis=-1)
-    else:
-        irr = np.zeros((1, veh.n_wheels, 3))
+    t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
+    history = StateHistory.empty(n_all, model.n_dof, rule.dt)
+    irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
     MB, CB = model.cached(f"mass_damping_band_{f.bandwidth}",
                           lambda: (full_band(model.M_s, f.bandwidth), full_band(model.C_s, f.bandwidth)))
-    _march(rule.coefficients, n_steps, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
+    u0, v0, a0 = rigid_start(model, motion, irregularity, t0)
+    _march(rule.coefficients, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
            model.n_structure, MB, CB, f.cholesky, f.bandwidth, f.Zfull, f.run_index,
            f.Mv, f.Cv, f.Av_inv, f.wheel_block, veh.load, veh.m_w, veh.k_p, veh.c_p, veh.bogie_y, veh.bogie_theta,
-           veh.arm, f.Binv, f.D, irr, has_irr, initial_acceleration(model, motion, irregularity),
-           history.U, history.V, history.A)
-    return history
+           veh.arm, f.Binv, f.D, irr, has_irr, u0, v0, a0, history.U, history.V, history.A)
+    return history.after(pre_steps)
 
 
 def _wheel_irregularity(model: Model, motion: Motion, rule: StepRule, n_steps: int, irregularity: Irregularity,

@@ -103,6 +103,8 @@ VARIANTS = {  # id: (case, irregularity)
                                     smooth),
     "hertz-moving-force-track": (hertz("lou2007-ex1-full", span=12.0, vehicle_model="moving_force"), smooth),
 }
+VARIANTS["rigid-continued-rail"] = (dict(hertz("lou2007-ex1-half", span=12.0), contact={"model": "rigid"}),
+                                   sinusoid(5e-4, 3.7))
 VARIANTS["hertz-separation"] = (dict(hertz("lou2007-ex1-full", span=12.0), irregularity=_dip(18.0)), smooth)
 
 
