@@ -16,8 +16,9 @@ Rules used (docs/theory.md, "Entry and exit", "Rail mesh", "Time step"):
   vibration tail (:func:`time_grid`);
 * memory of the static reference (once per case): the loads and displacements of every structure DOF at every
   train position, Δx = l/10 apart (:func:`static_positions`), a few copies of each (``STATIC_COPIES``);
-* memory of one speed: the state history u, u̇, ü of every DOF at every step (3 (N + 1) n_dof doubles) and the
-  Woodbury table, rows of A_ss0⁻¹ at the running-surface DOFs (n_run × n_s doubles).
+* memory of one speed: the state history u, u̇, ü at every step (3 (N + 1) doubles per DOF kept: every DOF,
+  or with Hertz contact the vehicles' and those the monitors read, :func:`_monitor_dofs`) and the Woodbury
+  table, rows of A_ss0⁻¹ at the running-surface DOFs (n_run × n_s doubles).
 """
 
 from __future__ import annotations
@@ -240,6 +241,14 @@ def _nodes(length: float, l: float) -> int:
     return round(length / l) + 1
 
 
+def _monitor_dofs(case: Case) -> int:
+    """At most the structure DOFs the monitors read: a node and the two elements beside it, each with the beam
+    on the other side of the bed (n rail elements over a deck element)."""
+    n_sub = round(case.mesh.element_length / rail_element_length(case)) if case.track else 1
+    count = len(case.monitors) if case.monitors else 2 * sum(len(b.spans) for b in case.bridges)
+    return count * (1 + 2 * (4 + 2 * n_sub + 2))
+
+
 def size_of_case(case: Case, speeds: list[float]) -> CaseSize:
     """:class:`CaseSize` of a one-train case at ``speeds`` [m/s] (an upper bound: supports fix a few DOF)."""
     l, l_r = case.mesh.element_length, rail_element_length(case)
@@ -253,6 +262,7 @@ def size_of_case(case: Case, speeds: list[float]) -> CaseSize:
     n_dof = n_structure + (VEHICLE_DOF + WHEELS_PER_VEHICLE * case.hertz) * len(with_dof)
     steps = [time_grid(case, v).n_total + time_grid(case, v).n_pre for v in speeds]
     table = n_running * n_structure if with_dof else 0
-    memory = [DOUBLE * (3.0 * (n + 1) * n_dof + table) for n in steps]
+    kept = n_dof if not case.hertz else min(n_dof, n_dof - n_structure + _monitor_dofs(case))
+    memory = [DOUBLE * (3.0 * (n + 1) * kept + table) for n in steps]
     static = DOUBLE * STATIC_COPIES * n_structure * static_positions(case)[1]
     return CaseSize(n_structure, n_dof - n_structure, n_wheels, n_running, static, steps, memory)

@@ -62,6 +62,7 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
     ``contact`` the contact forces the solution path computed.
     """
     n_s = model.n_structure
+    vehicle: slice | np.ndarray
     if columns is None:
         Us = U[:, :n_s]
         Vs = V[:, :n_s] if V is not None else None
