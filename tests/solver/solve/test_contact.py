@@ -118,7 +118,8 @@ def test_separation_over_a_dip_follows_the_free_wheelset():
     motion = Motion(speed, 0.0)
     states = march_woodbury(model, motion, StepRule.from_case(model.case.analysis.integrator, grid.dt),
                             grid.n_total, model.irregularity, grid.n_pre)
-    m = measure(model, states.U, states.V, states.A, states.time, motion, model.irregularity)
+    m = measure(model, states.U, states.V, states.A, states.time, motion, model.irregularity,
+                columns=states.columns, contact=states.contact)
     lead = int(np.argmax(veh.offset))
     R = m.contact[:, lead]
     assert np.nanmin(R) == 0.0
@@ -127,7 +128,7 @@ def test_separation_over_a_dip_follows_the_free_wheelset():
     k0, k1 = first[0] + 1, first[-1] - 1  # steps wholly in flight
     assert (k1 - k0) * grid.dt > 2e-3  # a real interval of flight, not a single step
     n_s = model.n_structure
-    iy, it, iw = (n_s + veh.bogie_y[lead], n_s + veh.bogie_theta[lead], n_s + veh.wheelset[lead])
+    iy, it, iw = states.columns[n_s + np.array([veh.bogie_y[lead], veh.bogie_theta[lead], veh.wheelset[lead]])]
     t = states.time
     bogie = CubicSpline(t, states.U[:, iy] + veh.arm[lead] * states.U[:, it])
     bogie_v = CubicSpline(t, states.V[:, iy] + veh.arm[lead] * states.V[:, it])
