@@ -158,14 +158,13 @@ def contact_time_step(case: Case, speed: float) -> float | None:
     v/l_r), and STEPS_PER_PERIOD per period of the stiffest wheelset (m_w) on its two Hertz springs
     (linearised at δ0: k_H = 2 · 3/2 · (P_h/2)^⅓ / G) in series with the rail on its bed (static point
     stiffness 2 k_rb/β_r)."""
-    if case.paper or not case.hertz:
-        return None
+    sprung = [block for block, _ in case.consist().vehicles if block.model != "moving_force"]
+    if case.paper or not case.hertz or not sprung:
+        return None  # (moving forces have no contact to resolve)
     dt = rail_element_length(case) / (STEPS_PER_ELEMENT * speed) if case.track else math.inf
     G = hertz_constant(case.wheel_radius)
     beta = rail_beta(case)
-    for block, _ in case.consist().vehicles:
-        if block.model == "moving_force":
-            continue
+    for block in sprung:
         g = block.geometry
         m_w, m_t, m_c = block.wheelset.mass, block.bogie.mass, block.car_body.mass
         for share in (g.L1, g.L2):  # each bogie's static wheel load (eq. 28)
