@@ -3,6 +3,11 @@ against itself refined: Δt/4 (4× the steps) and the deck and rail elements hal
 beside the paper preset (issue 9, item 8).  Prints a table and writes bench/results/vehicle_convergence.json.
 
     python scripts/vehicle_convergence.py [--speeds 60,104,150]
+    python scripts/vehicle_convergence.py --approaches 24,48,96 [--speeds 104]
+
+The second form checks that the results over the bridges do not depend on the approach length (issue 9,
+item 1): Example 1 with the default model and both approaches of each length, the change of every peak
+against the longest (bench/results/vehicle_approaches.json).
 
 Quantities: bridge and rail displacement and moment at midspan (max |·|), car-body accelerations (max |a| of
 every car-body monitor), contact force over the bridges (max and min, as a change in % of P).  Each speed solves
@@ -43,6 +48,42 @@ def variants(speed: float) -> dict[str, dict]:
     return {"paper": paper, "default": base, "dt/4": fine_time, "l/2": fine_mesh}
 
 
+def with_approach(case: dict, length: float) -> dict:
+    """Example 1 with both approaches ``length`` [m] long (the deck and rail monitors moved with the bridge)."""
+    out = copy.deepcopy(case)
+    shift = length - out["track"]["left_approach"]
+    out["track"]["left_approach"] = out["track"]["right_approach"] = length
+    out["monitors"] = [dict(m, x=m["x"] + shift) if m["on"] != "vehicle" else m for m in out["monitors"]]
+    return out
+
+
+def approaches(speeds: list[float], lengths: list[float]) -> dict:
+    """Peaks at each approach length and their change [%, contact in % of P] against the longest."""
+    base = json.loads(CASE.read_text())
+    base.pop("$schema", None)
+    base.pop("preset")
+    report: dict = {"speeds": speeds, "approaches_m": lengths, "runs": {}}
+    for v in speeds:
+        runs = {}
+        for length in lengths:
+            model = build_model(parse_case(with_approach(base, length)))
+            runs[str(length)] = {"quantities": quantities(solve_speed(model, v)), "n_dof": model.n_dof}
+            print(f"{v:g} m/s, approaches {length:g} m: {model.n_dof} DOF", file=sys.stderr, flush=True)
+        P = float(model.vehicles.load.max())
+        ref = runs[str(lengths[-1])]["quantities"]
+        for length in lengths[:-1]:
+            q = runs[str(length)]["quantities"]
+            runs[str(length)]["change_percent"] = {k: change(k, q[k], ref[k], P) for k in ref}
+        report["runs"][str(v)] = runs
+        print(f"\n{v:g} m/s: change against approaches of {lengths[-1]:g} m [%, contact in % of P]")
+        print("| quantity | " + " | ".join(f"{length:g} m" for length in lengths[:-1]) + " |")
+        print("|---|" + "---|" * (len(lengths) - 1))
+        for k in ref:
+            print(f"| {k} | " + " | ".join(f"{runs[str(length)]['change_percent'][k]:+.2f}"
+                                          for length in lengths[:-1]) + " |")
+    return report
+
+
 def quantities(result: dict) -> dict[str, float]:
     m = result["monitors"]
     out = {}
@@ -67,8 +108,15 @@ def change(q: str, value: float, reference: float, P: float) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--speeds", default="60,104,150")
+    parser.add_argument("--approaches", help="approach lengths [m], e.g. 24,48,96: the approach-length check")
     args = parser.parse_args()
     speeds = [float(s) for s in args.speeds.split(",")]
+    if args.approaches:
+        report = approaches(speeds, [float(a) for a in args.approaches.split(",")])
+        out = ROOT / "bench" / "results" / "vehicle_approaches.json"
+        out.write_text(json.dumps(report, indent=1))
+        print(f"\nwrote {out.relative_to(ROOT)}")
+        return 0
     report = {"speeds": speeds, "tolerance_percent": TOLERANCE, "runs": {}}
     for v in speeds:
         runs = {}
