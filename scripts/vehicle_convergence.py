@@ -4,15 +4,18 @@ beside the paper preset (issue 9, item 8).  Prints a table and writes bench/resu
 
     python scripts/vehicle_convergence.py [--speeds 60,104,150]
     python scripts/vehicle_convergence.py --approaches 24,48,96 [--speeds 104]
+    python scripts/vehicle_convergence.py --uniform [--speeds 50,100,150,200]
 
 The second form checks that the results over the bridges do not depend on the approach length (issue 9,
 item 1): Example 1 with the default model and both approaches of each length, the change of every peak
-against the longest (bench/results/vehicle_approaches.json).
+against the longest (bench/results/vehicle_approaches.json).  The third runs Example 1 (five vehicles, full
+and half) with the deck 1000× stiffer, a uniform track: the largest |R/P − 1| of every raw contact force on
+the modelled track and the car bodies' max |a| (bench/results/vehicle_uniform.json; physics: R = P, a = 0).
 
 Quantities: bridge and rail displacement and moment at midspan (max |·|), car-body accelerations (max |a| of
 every car-body monitor), contact force over the bridges (max and min, as a change in % of P).  Each speed solves
 a model with ≈ 3800 DOF over ≈ 5000 steps (base), 20 000 (Δt/4) or ≈ 10 000 with twice the DOF (l/2): about
-a minute a speed on an idle core; memory ≈ 2 GB at the finest.
+a minute a speed on an idle core; memory ≈ 0.5 GB at the finest (the table of A_ss0⁻¹ rows at l/2).
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ import json
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -84,6 +89,29 @@ def approaches(speeds: list[float], lengths: list[float]) -> dict:
     return report
 
 
+def uniform(speeds: list[float]) -> dict:
+    """Example 1 on a uniform track (the deck 1000× stiffer), full and half vehicles: contact and car body."""
+    from solver.sweep import solve_history
+
+    base = json.loads(CASE.read_text())
+    base.pop("$schema", None)
+    base.pop("preset")
+    base["bridges"][0]["E"] *= 1000
+    report: dict = {"speeds": speeds, "runs": {}}
+    print("| vehicle | speed [m/s] | max \\|R/P − 1\\| | car body max \\|a\\| [m/s²] |\n|---|---|---|---|")
+    for vehicle in ("full", "half"):
+        case = copy.deepcopy(base)
+        case["vehicle"]["model"] = vehicle
+        model = build_model(parse_case(case))
+        for v in speeds:
+            h = solve_history(model, v)
+            error = float(np.nanmax(np.abs(h.contact / model.vehicles.load[None, :] - 1)))
+            car = max(float(np.max(np.abs(s["acceleration"]))) for k, s in h.monitors.items() if k.startswith("car"))
+            report["runs"][f"{vehicle}/{v:g}"] = {"contact_error": error, "car_body_acceleration": car}
+            print(f"| {vehicle} | {v:g} | {100 * error:.2f} % | {car:.4f} |", flush=True)
+    return report
+
+
 def quantities(result: dict) -> dict[str, float]:
     m = result["monitors"]
     out = {}
@@ -108,9 +136,16 @@ def change(q: str, value: float, reference: float, P: float) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--speeds", default="60,104,150")
+    parser.add_argument("--uniform", action="store_true", help="the uniform-track check (deck 1000× stiffer)")
     parser.add_argument("--approaches", help="approach lengths [m], e.g. 24,48,96: the approach-length check")
     args = parser.parse_args()
     speeds = [float(s) for s in args.speeds.split(",")]
+    if args.uniform:
+        report = uniform(speeds)
+        out = ROOT / "bench" / "results" / "vehicle_uniform.json"
+        out.write_text(json.dumps(report, indent=1))
+        print(f"\nwrote {out.relative_to(ROOT)}")
+        return 0
     if args.approaches:
         report = approaches(speeds, [float(a) for a in args.approaches.split(",")])
         out = ROOT / "bench" / "results" / "vehicle_approaches.json"
