@@ -154,3 +154,20 @@ def test_results_over_the_bridge_do_not_depend_on_the_approach_length():
                       float(np.max(np.abs(h.monitors["bridge_mid"]["moment"]))), car_acceleration(h)))
     for other in peaks[:2]:
         np.testing.assert_allclose(other, peaks[2], rtol=0.01)
+
+
+def test_rigid_contact_error_falls_with_the_rail_element():
+    """Rigid contact (the paper's, outside the paper preset: the rail continued, a static start) on a uniform track
+    at 200 m/s, 4000 steps: the raw contact force's largest error falls as the rail elements shrink (the wheel is
+    glued to the rail's curvature v²N″, which jumps at every node), within 5 % of P at l_r = 0.1 m."""
+    errors = []
+    for l_r in (1.5 / 7, 0.15, 0.1):
+        d = small_case(stiff_deck=True)
+        d["contact"] = {"model": "rigid"}
+        d["mesh"]["rail_element_length"] = l_r
+        d["analysis"]["time_steps"] = 4000
+        model = build_model(parse_case(d))
+        h = solve_history(model, 200.0)
+        errors.append(float(np.nanmax(np.abs(h.contact / model.vehicles.load[None, :] - 1))))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 0.05, errors
