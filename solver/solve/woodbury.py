@@ -313,6 +313,29 @@ def profile_solve(F: np.ndarray, reach: np.ndarray, b: np.ndarray, x: np.ndarray
 
 
 @njit(cache=True, nogil=True)
+def profile_rows(F: np.ndarray, reach: np.ndarray, dofs: np.ndarray, out: np.ndarray) -> None:
+    """Rows ``dofs`` of A⁻¹ into ``out`` (A symmetric: rows are columns) by :func:`profile_solve` of unit
+    vectors, each forward pass starting at its unit entry (the entries before it stay zero)."""
+    n, u = F.shape[0], F.shape[1] - 1
+    y = np.zeros(n + u)
+    for row in range(dofs.size):
+        start = dofs[row]
+        y[:] = 0.0
+        y[start] = 1.0
+        for i in range(start, n):
+            yi = y[i] * F[i, 0]
+            y[i] = yi
+            for k in range(1, reach[i] + 1):
+                y[i + k] -= F[i, k] * yi
+        for i in range(n - 1, -1, -1):
+            s = y[i]
+            for k in range(1, reach[i] + 1):
+                s -= F[i, k] * y[i + k]
+            y[i] = s * F[i, 0]
+        out[row, :] = y[:n]
+
+
+@njit(cache=True, nogil=True)
 def csr_product(indptr, indices, data, x, out) -> None:
     """out = X x for X in CSR storage."""
     for i in range(out.size):
@@ -569,12 +592,15 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     c0, c1 = c[4], c[5]
     veh = model.vehicles
     A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
-    F, bw, lapack_factor = banded_factor(A_ss0)
+    F, _, _ = banded_factor(A_ss0)
     running = np.unique(model.running_dofs[model.running_dofs >= 0])
     run_index = np.full(model.n_structure, -1, dtype=np.int64)
     run_index[running] = np.arange(running.size)
     has_sets = bool(np.any(veh.wheelset >= 0))
-    Zfull = _inverse_rows(lapack_factor, running) if has_sets else np.zeros((1, model.n_structure))
+    reach = profile_reach(F)
+    Zfull = np.zeros((running.size if has_sets else 1, model.n_structure))
+    if has_sets:
+        profile_rows(F, reach, running, Zfull)
     Av_inv = np.linalg.inv(veh.blocks_K + c0 * veh.blocks_M + c1 * veh.blocks_C) if veh.n_dof else veh.blocks_M
     t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
     irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
@@ -591,7 +617,7 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
         irregularity(motion.position(t_rec)[:, None] + veh.offset[None, :])[0], (n_all + 1, veh.n_wheels)))
     G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
     failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
-                          model.n_structure, M_csr, C_csr, F, profile_reach(F), Zfull, run_index, veh.blocks_M,
+                          model.n_structure, M_csr, C_csr, F, reach, Zfull, run_index, veh.blocks_M,
                           veh.blocks_C, Av_inv,
                           veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
                           TOLERANCE * veh.load.max(), u0, v0, a0, keep, r_rec, history.U, history.V, history.A,
