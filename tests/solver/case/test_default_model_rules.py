@@ -1,0 +1,66 @@
+"""The default model's rules from the case alone (issue 9, items 4 and 5): rail mesh, continuation, time step."""
+
+import copy
+
+import pytest
+from conftest import case_dict
+
+from solver import parse_case
+from solver.case.size import (
+    BETA_L_MAX,
+    PRE_ROLL,
+    contact_time_step,
+    continuation,
+    rail_beta,
+    rail_element_length,
+    time_grid,
+    time_step_warning,
+)
+
+
+def example1(**analysis) -> dict:
+    d = copy.deepcopy(case_dict("lou2007-ex1-full"))
+    d.pop("preset")
+    d["analysis"].update(analysis)
+    return d
+
+
+def test_the_default_rail_mesh_is_the_largest_division_with_beta_l_at_most_0_35():
+    case = parse_case(example1())
+    assert rail_beta(case) == pytest.approx(1.407, abs=1e-3)  # Table 2
+    assert rail_element_length(case) == pytest.approx(1.5 / 7)
+    assert rail_beta(case) * 1.5 / 6 > BETA_L_MAX >= rail_beta(case) * rail_element_length(case)
+    assert rail_element_length(parse_case(case_dict("lou2007-ex1-full"))) == 1.5  # the paper preset
+
+
+def test_the_rail_continues_by_the_train_a_run_out_and_the_pre_roll():
+    case = parse_case(example1())
+    before, after = (n * rail_element_length(case) for n in continuation(case))
+    train = case.consist().length
+    assert after == pytest.approx(train + 7 / rail_beta(case), abs=rail_element_length(case))
+    assert before - after == pytest.approx(PRE_ROLL * case.analysis.speeds.stop, abs=rail_element_length(case))
+    assert continuation(parse_case(case_dict("lou2007-ex1-full"))) == (0, 0)
+
+
+@pytest.mark.parametrize("speed", [10.0, 60.0, 200.0])
+def test_the_time_step_resolves_the_rail_elements_and_the_wheelset_on_its_springs(speed):
+    case = parse_case(example1())
+    grid = time_grid(case, speed)
+    rule = contact_time_step(case, speed)
+    assert grid.dt <= rule * (1 + 1e-12)
+    assert rule == pytest.approx(min(rail_element_length(case) / (4 * speed), rule))
+    if speed >= 60:  # the elements govern: 4 steps per rail element crossed
+        assert rule == pytest.approx(rail_element_length(case) / (4 * speed))
+    else:  # the wheelset on its Hertz springs: a tenth of ≈ 20 ms
+        assert rule == pytest.approx(2.0e-3, rel=0.05)
+    assert abs(grid.n_pre * grid.dt - PRE_ROLL) <= grid.dt  # (one step less where the continuation ends)
+    assert time_step_warning(case, speed)["code"] == "dt_refined"
+
+
+def test_forced_steps_are_kept_with_a_warning_and_the_paper_keeps_its_own():
+    forced = parse_case(example1(force_time_steps=True))
+    assert time_grid(forced, 104.0).n_passage == 2000
+    assert time_step_warning(forced, 104.0)["code"] == "coarse_dt_contact"
+    paper = parse_case(case_dict("lou2007-ex1-full"))
+    assert time_grid(paper, 104.0).n_passage == 2000 and time_grid(paper, 104.0).n_pre == 0
+    assert time_step_warning(paper, 104.0) is None
