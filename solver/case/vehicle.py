@@ -29,7 +29,8 @@ class Bogie(Strict):
 
 
 class Wheelset(Strict):
-    """Each of the four wheelsets, which follow the rail (no separation)."""
+    """Each of the four wheelsets: on its own DOF on Hertzian springs (the case's ``contact``, default), or following
+    the rail (rigid contact, the paper preset)."""
 
     mass: float = positive("kg", "Wheelset mass m_w")
 
