@@ -212,10 +212,13 @@ def time_step_warning(case: Case, speed: float) -> dict | None:
 
 def _pre_roll_steps(case: Case, speed: float, dt: float) -> int:
     """Steps of the pre-roll at ``speed``: PRE_ROLL seconds, fewer where the rail's continuation (sized for the
-    case's fastest speed) ends sooner."""
+    case's fastest speed) ends sooner or where an accelerating train would have run at less than half its
+    initial speed."""
     room = pre_roll_length(case)
     a = case.analysis.acceleration
     n = math.ceil(PRE_ROLL / dt - 1e-9) if room > 0 else 0
+    if a > 0:
+        n = min(n, math.floor(speed / (2 * a * dt)))
     while n > 0 and speed * n * dt - a * (n * dt) ** 2 / 2 > room * (1 + 1e-9):
         n -= 1
     return n
