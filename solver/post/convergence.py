@@ -31,8 +31,8 @@ from solver.model.vehicles import build_vehicles
 TOLERANCE = {"bridge": 0.005, "rail": 0.01, "car_body": 0.03, "contact": 0.03}
 #: The refinements: name → (time, space) factors of :func:`solver.case.refine.refined_case`.
 REFINEMENTS = {"dt_half": (2, 1), "l_half": (1, 2)}
-REFINEMENT_TEXT = {"dt_half": "Δt/2 (analysis.time_steps × 2, dt_max / 2)",
-                   "l_half": "elements halved (mesh.element_length / 2)"}
+REFINEMENT_TEXT = {"dt_half": "Δt/2 (analysis.time_step_refinement × 2)",
+                   "l_half": "elements halved (mesh.element_length and the rail's / 2)"}
 
 Run = tuple[int, int]  # (train t, speed position j): speed index t·S + j of the job
 
@@ -144,16 +144,9 @@ def convergence_block(case: Case, speeds: list[float], results: dict[Run, dict],
             "passed": not any(it["exceeded"] for it in items)}
 
 
-#: A Δt/2 solve whose step is above this fraction of the sweep's was not refined in time.
-HALF_STEP = 0.51
-
-
 def convergence_warnings(block: dict) -> list[str]:
-    """One warning per peak whose change exceeds its tolerance, and one per run whose Δt/2 solve was not
-    refined (a time-step rule of the case that governs both)."""
-    out = [f"convergence check: the Δt/2 solve at {run['speed']:g} m/s ran at Δt = {run['dt_half']:.4g} s, not "
-           f"half of {run['dt']:.4g} s: its changes do not measure the time step"
-           for run in block["runs"] if "dt_half" in run and run["dt_half"] > HALF_STEP * run["dt"]]
+    """One warning per peak whose change exceeds its tolerance."""
+    out = []
     for it in block["items"]:
         if not it["exceeded"]:
             continue

@@ -24,6 +24,17 @@ so the band is narrow) and the rows of A_ss0⁻¹ at the running DOFs are
 tabulated (memory: running DOFs × structure DOFs); per step, Woodbury's
 identity costs one banded solve, a combination of W tabulated rows and one
 W×W solve.  The step loop is compiled with numba.
+
+Hertz contact (:mod:`solver.solve.contact`): the wheelsets have their own DOFs and the rail sees only the
+point forces N_hᵀ R_h, so A_ss = A_ss0 and A_vv are constant and coupled only through R.  Per step the free
+structure x_s⁰ = A_ss0⁻¹ r_s (one banded solve) and the free vehicles x_v⁰ = A_vv⁻¹ (r_v + Σ e_w P_h) give
+the free compressions δ⁰_h = δ0_h + x_v⁰[w_h] − N_h x_s⁰ − r_h, and with the W × W flexibility
+
+    G_hj = N_h A_ss0⁻¹ N_jᵀ + A_vv⁻¹[w_h, w_j]
+
+(the first term from the tabulated rows, the second within a vehicle) the compressions solve
+δ + G R(δ) = δ⁰ — Newton on W unknowns, J = I + G diag(dR/dδ), until no force changes by more than
+1e-10 of the largest P_h; then x_s = x_s⁰ + Σ_j R_j A_ss0⁻¹N_jᵀ and x_v = x_v⁰ − Σ_j R_j A_vv⁻¹ e_w,j.
 """
 
 from __future__ import annotations
@@ -36,7 +47,8 @@ from numba import njit
 from solver.model import Model
 from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
-from solver.solve.direct import initial_acceleration
+from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, hertz_force, hertz_stiffness, initial_state
+from solver.solve.direct import rigid_start
 from solver.solve.integrators import StepRule, advance, history_vectors
 from solver.solve.states import StateHistory
 
@@ -169,15 +181,15 @@ def _influence_rows(Zfull, run_index, dofs, N, out):
 
 
 @njit(cache=True, nogil=True)
-def _march(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
+def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
            Mv, Cv, Av_inv, wheel_block, load, m_w, k_p, c_p, bogie_y, bogie_th, arm,
-           Binv, D, irr, has_irr, a0, U, V, A):
+           Binv, D, irr, has_irr, u0, v0s, a0, U, V, A):
     """The step loop (module docstring): u, u̇, ü of every step into U, V, A (rows 0..n_steps)."""
     n = a0.size
     n_v = n - n_s
     W = offset.size
     n_el = running_dofs.shape[0]
-    u, v, a = np.zeros(n), np.zeros(n), a0.copy()
+    u, v, a = u0.copy(), v0s.copy(), a0.copy()
     hM, hC, u_eq = np.zeros(n), np.zeros(n), np.zeros(n)
     r_s, r_v, w_v = np.zeros(n_s), np.zeros(n_v), np.zeros(n_v)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
@@ -187,7 +199,7 @@ def _march(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, 
     c0, c1 = c[4], c[5]
     U[0], V[0], A[0] = u, v, a
     for k in range(n_steps):
-        t_eq = (k + c[1]) * c[0]
+        t_eq = t0 + (k + c[1]) * c[0]
         x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
         speed = v0 + accel * t_eq
         wheel_shapes(x_lead, offset, l, n_el, shapes, element)
@@ -273,6 +285,218 @@ def _march(c, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, 
         U[k + 1], V[k + 1], A[k + 1] = u, v, a
 
 
+def profile_reach(F: np.ndarray) -> np.ndarray:
+    """Per row of the row-stored banded factor of :func:`banded_factor`, the last k with U[i, i + k] ≠ 0: the
+    factor's profile (rail rows away from the decks reach 3 columns, not the whole band)."""
+    nonzero = F[:, 1:] != 0.0
+    last = F.shape[1] - 1 - np.argmax(nonzero[:, ::-1], axis=1)
+    return np.where(nonzero.any(axis=1), last, 0).astype(np.int64)
+
+
+@njit(cache=True, nogil=True)
+def _profile_sweeps(F: np.ndarray, reach: np.ndarray, y: np.ndarray, start: int) -> None:
+    """Uᵀ U y = y in place over each row's profile, the forward pass from row ``start`` (entries of y before it
+    are zero)."""
+    n = F.shape[0]
+    for i in range(start, n):  # Uᵀ y = b by rows of U: y_i is final, push it into the next reach[i] entries
+        yi = y[i] * F[i, 0]
+        y[i] = yi
+        for k in range(1, reach[i] + 1):
+            y[i + k] -= F[i, k] * yi
+    for i in range(n - 1, -1, -1):  # U x = y
+        s = y[i]
+        for k in range(1, reach[i] + 1):
+            s -= F[i, k] * y[i + k]
+        y[i] = s * F[i, 0]
+
+
+@njit(cache=True, nogil=True)
+def profile_solve(F: np.ndarray, reach: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
+    """:func:`banded_solve` over each row's profile only (``reach`` of :func:`profile_reach`)."""
+    n, u = b.size, F.shape[1] - 1
+    y = np.zeros(n + u)
+    y[:n] = b
+    _profile_sweeps(F, reach, y, 0)
+    x[:] = y[:n]
+
+
+@njit(cache=True, nogil=True)
+def profile_rows(F: np.ndarray, reach: np.ndarray, dofs: np.ndarray, out: np.ndarray) -> None:
+    """Rows ``dofs`` of A⁻¹ into ``out`` (A symmetric: rows are columns) by :func:`profile_solve` of unit
+    vectors, each forward pass starting at its unit entry (the entries before it stay zero)."""
+    n, u = F.shape[0], F.shape[1] - 1
+    y = np.zeros(n + u)
+    for row in range(dofs.size):
+        y[:] = 0.0
+        y[dofs[row]] = 1.0
+        _profile_sweeps(F, reach, y, dofs[row])
+        out[row, :] = y[:n]
+
+
+@njit(cache=True, nogil=True)
+def csr_product(indptr, indices, data, x, out) -> None:
+    """out = X x for X in CSR storage."""
+    for i in range(out.size):
+        s = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            s += data[p] * x[indices[p]]
+        out[i] = s
+
+
+@njit(cache=True)
+def _table_entry(Zfull, run_index, N_i, d_i, N_j, d_j):
+    """N_i A_ss0⁻¹ N_jᵀ from the tabulated rows (the rows at d_j, read at the columns d_i)."""
+    s = 0.0
+    for q in range(4):
+        if d_j[q] >= 0:
+            row = Zfull[run_index[d_j[q]]]
+            for p in range(4):
+                if d_i[p] >= 0:
+                    s += N_i[p] * N_j[q] * row[d_i[p]]
+    return s
+
+
+@njit(cache=True)
+def _blocks_times(blocks, x, out):
+    """out = blockdiag(blocks) x for (n_blocks, nb, nb) vehicle blocks."""
+    nb = blocks.shape[1]
+    for j in range(blocks.shape[0]):
+        for p in range(nb):
+            s = 0.0
+            for q in range(nb):
+                s += blocks[j, p, q] * x[nb * j + q]
+            out[nb * j + p] = s
+
+
+@njit(cache=True, nogil=True)
+def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, M_csr, C_csr, cb, reach, Zfull, run_index,
+                 Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0,
+                 keep, r_rec, U, V, A, R_rec):
+    """The step loop with Hertz contact (module docstring): u, u̇, ü of the DOFs ``keep`` at every step into
+    U, V, A, and the contact force of every wheel at every step (from the state then, r_rec the irregularity
+    under each wheel) into R_rec.  Returns the number of steps whose Newton iteration did not converge."""
+    n = a0.size
+    n_v = n - n_s
+    nb = Mv.shape[1] if Mv.shape[0] > 0 else 1
+    W = offset.size
+    n_el = running_dofs.shape[0]
+    u, v, a = u0.copy(), v0s.copy(), a0.copy()
+    hM, hC, u_eq = np.zeros(n), np.zeros(n), np.zeros(n)
+    r_s, r_v, w_v = np.zeros(n_s), np.zeros(n_v), np.zeros(n_v)
+    f_s, dx_s = np.zeros(n_s), np.zeros(n_s)
+    shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
+    hz = np.zeros(W, dtype=np.int64)  # the wheels on Hertz springs
+    n_hz = 0
+    for h in range(W):
+        if wheelset[h] >= 0:
+            hz[n_hz] = h
+            n_hz += 1
+    Gf = np.zeros((n_hz, n_hz))
+    d_free, delta, R, kH = np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz)
+    for i in range(n_hz):
+        delta[i] = delta0[hz[i]]
+    failed = 0
+    _record(u, v, a, keep, t0, v0, accel, offset, l, running_dofs, n_s, wheelset, load, G, delta0, r_rec[0],
+            shapes, element, U[0], V[0], A[0], R_rec[0])
+    for k in range(n_steps):
+        t_eq = t0 + (k + c[1]) * c[0]
+        x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
+        wheel_shapes(x_lead, offset, l, n_el, shapes, element)
+        history_vectors(c, u, v, a, hM, hC)
+        csr_product(M_csr[0], M_csr[1], M_csr[2], hM[:n_s], r_s)
+        csr_product(C_csr[0], C_csr[1], C_csr[2], hC[:n_s], f_s)
+        r_s += f_s
+        for h in range(W):  # bare axle forces: P_h on the rail
+            if wheelset[h] < 0 and element[h] >= 0:
+                _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], r_s)
+        profile_solve(cb, reach, r_s, u_eq[:n_s])
+        if n_v > 0:
+            _blocks_times(Mv, hM[n_s:], r_v)
+            _blocks_times(Cv, hC[n_s:], w_v)
+            r_v += w_v
+            for i in range(n_hz):
+                r_v[wheelset[hz[i]]] += load[hz[i]]
+            _blocks_times(Av_inv, r_v, w_v)
+            u_eq[n_s:] = w_v
+        x_s = u_eq[:n_s]
+        for i in range(n_hz):  # free compressions and the flexibility G
+            h = hz[i]
+            r0 = irr[k, h, 0] if has_irr else 0.0
+            d_free[i] = delta0[h] + u_eq[n_s + wheelset[h]] - r0
+            if element[h] >= 0:
+                d_free[i] -= _dot_dofs(shapes[h, 0], running_dofs[element[h]], x_s)
+        for j in range(n_hz):  # j outer: wheel j's tabulated rows stay in cache
+            hj = hz[j]
+            for i in range(n_hz):
+                h = hz[i]
+                g = 0.0
+                if element[h] >= 0 and element[hj] >= 0:
+                    g = _table_entry(Zfull, run_index, shapes[h, 0], running_dofs[element[h]], shapes[hj, 0],
+                                     running_dofs[element[hj]])
+                b = wheel_block[h]
+                if wheel_block[hz[j]] == b:
+                    g += Av_inv[b, wheelset[h] - nb * b, wheelset[hz[j]] - nb * b]
+                Gf[i, j] = g
+        converged = False
+        for _ in range(MAX_ITERATIONS):  # Newton on δ + G R(δ) = δ⁰
+            for i in range(n_hz):
+                R[i] = hertz_force(delta[i], G[hz[i]])
+                kH[i] = hertz_stiffness(delta[i], G[hz[i]])
+            J = np.eye(n_hz)
+            res = np.zeros(n_hz)
+            for i in range(n_hz):
+                res[i] = d_free[i] - delta[i]
+                for j in range(n_hz):
+                    J[i, j] += Gf[i, j] * kH[j]
+                    res[i] -= Gf[i, j] * R[j]
+            dense_solve(J, res)
+            change = 0.0
+            for i in range(n_hz):
+                delta[i] += res[i]
+                f = hertz_force(delta[i], G[hz[i]])
+                change = max(change, abs(f - R[i]))
+                R[i] = f
+            if change <= tol:
+                converged = True
+                break
+        if not converged:
+            failed += 1
+        f_s[:] = 0.0  # x_s = A_ss0⁻¹ (r_s + Σ N_jᵀ R_j): a second solve
+        for i in range(n_hz):
+            h = hz[i]
+            if element[h] >= 0:
+                _scatter_dofs(R[i], shapes[h, 0], running_dofs[element[h]], f_s)
+        profile_solve(cb, reach, f_s, dx_s)
+        x_s += dx_s
+        for i in range(n_hz):
+            h = hz[i]
+            b = wheel_block[h]
+            col = wheelset[h] - nb * b
+            for p in range(nb):
+                u_eq[n_s + nb * b + p] -= R[i] * Av_inv[b, p, col]
+        advance(c, u, v, a, u_eq)
+        _record(u, v, a, keep, t0 + (k + 1) * c[0], v0, accel, offset, l, running_dofs, n_s, wheelset, load, G,
+                delta0, r_rec[k + 1], shapes, element, U[k + 1], V[k + 1], A[k + 1], R_rec[k + 1])
+    return failed
+
+
+@njit(cache=True)
+def _record(u, v, a, keep, t, v0, accel, offset, l, running_dofs, n_s, wheelset, load, G, delta0, r, shapes,
+            element, U, V, A, R):
+    """The kept DOFs of the state at t, and every wheel's contact force then (P_h for bare axle forces)."""
+    for i in range(keep.size):
+        U[i], V[i], A[i] = u[keep[i]], v[keep[i]], a[keep[i]]
+    wheel_shapes(v0 * t + 0.5 * accel * t * t, offset, l, running_dofs.shape[0], shapes, element)
+    for h in range(offset.size):
+        if wheelset[h] < 0:
+            R[h] = load[h]
+            continue
+        d = delta0[h] + u[n_s + wheelset[h]] - r[h]
+        if element[h] >= 0:
+            d -= _dot_dofs(shapes[h, 0], running_dofs[element[h]], u)
+        R[h] = hertz_force(d, G[h])
+
+
 class SpeedFactors:
     """What the kernel needs that depends on Δt (one per speed): the banded factor of A_ss0, the rows
     of A_ss0⁻¹ at the running DOFs, and the condensed vehicle terms A_vv⁻¹, A_vv⁻¹ b_h and D_hk."""
@@ -328,22 +552,74 @@ def full_band(X: sp.spmatrix, u: int) -> np.ndarray:
 
 
 def march_woodbury(model: Model, motion: Motion, rule: StepRule, n_steps: int,
-                     irregularity: Irregularity = smooth) -> StateHistory:
-    """Integrate eq. (1) with the constant factorisation and a rank-W update per step."""
+                     irregularity: Irregularity = smooth, pre_steps: int = 0) -> StateHistory:
+    """Integrate eq. (1) with the constant factorisation and a rank-W update per step (after ``pre_steps``
+    steps of pre-roll, which the history leaves out)."""
+    if model.case.hertz:
+        return _march_woodbury_hertz(model, motion, rule, n_steps, irregularity, pre_steps)
     f = SpeedFactors(model, rule)
     veh = model.vehicles
-    history = StateHistory.empty(n_steps, model.n_dof, rule.dt)
-    has_irr = irregularity is not smooth
-    if has_irr:
-        t_eq = (np.arange(n_steps) + rule.tau) * rule.dt
-        irr = np.stack(irregularity(motion.position(t_eq)[:, None] + veh.offset[None, :]), axis=-1)
-    else:
-        irr = np.zeros((1, veh.n_wheels, 3))
+    t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
+    history = StateHistory.empty(n_all, model.n_dof, rule.dt)
+    irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
     MB, CB = model.cached(f"mass_damping_band_{f.bandwidth}",
                           lambda: (full_band(model.M_s, f.bandwidth), full_band(model.C_s, f.bandwidth)))
-    _march(rule.coefficients, n_steps, motion.v0, motion.a, veh.offset, model.l, model.running_dofs,
+    u0, v0, a0 = rigid_start(model, motion, irregularity, t0)
+    _march(rule.coefficients, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
            model.n_structure, MB, CB, f.cholesky, f.bandwidth, f.Zfull, f.run_index,
            f.Mv, f.Cv, f.Av_inv, f.wheel_block, veh.load, veh.m_w, veh.k_p, veh.c_p, veh.bogie_y, veh.bogie_theta,
-           veh.arm, f.Binv, f.D, irr, has_irr, initial_acceleration(model, motion, irregularity),
-           history.U, history.V, history.A)
-    return history
+           veh.arm, f.Binv, f.D, irr, has_irr, u0, v0, a0, history.U, history.V, history.A)
+    return history.after(pre_steps)
+
+
+def _wheel_irregularity(model: Model, motion: Motion, rule: StepRule, n_steps: int, irregularity: Irregularity,
+                        t0: float):
+    """(r, r′, r″) under every wheel at every step's t_eq from ``t0``: (n_steps, W, 3), or a (1, W, 3) dummy
+    when smooth."""
+    veh = model.vehicles
+    if irregularity is smooth:
+        return np.zeros((1, veh.n_wheels, 3)), False
+    t_eq = t0 + (np.arange(n_steps) + rule.tau) * rule.dt
+    return np.stack(irregularity(motion.position(t_eq)[:, None] + veh.offset[None, :]), axis=-1), True
+
+
+def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: int,
+                          irregularity: Irregularity, pre_steps: int) -> StateHistory:
+    """:func:`march_woodbury` with Hertz contact (module docstring)."""
+    c = rule.coefficients
+    c0, c1 = c[4], c[5]
+    veh = model.vehicles
+    A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
+    F, _, _ = banded_factor(A_ss0)
+    running = np.unique(model.running_dofs[model.running_dofs >= 0])
+    run_index = np.full(model.n_structure, -1, dtype=np.int64)
+    run_index[running] = np.arange(running.size)
+    has_sets = bool(np.any(veh.wheelset >= 0))
+    reach = profile_reach(F)
+    Zfull = np.zeros((running.size if has_sets else 1, model.n_structure))
+    if has_sets:
+        profile_rows(F, reach, running, Zfull)
+    Av_inv = np.linalg.inv(veh.blocks_K + c0 * veh.blocks_M + c1 * veh.blocks_C) if veh.n_dof else veh.blocks_M
+    t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
+    irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
+    M_csr, C_csr = ((X.indptr.astype(np.int64), X.indices.astype(np.int64), X.data) for X in (model.M_s.tocsr(),
+                                                                                         model.C_s.tocsr()))
+    u0, v0, a0 = initial_state(model, motion, irregularity, t0)
+    keep = model.recorded_dofs()
+    columns = np.full(model.n_dof, -1, dtype=np.int64)
+    columns[keep] = np.arange(keep.size)
+    history = StateHistory.empty(n_all, keep.size, rule.dt)
+    history.columns, history.contact = columns, np.zeros((n_all + 1, veh.n_wheels))
+    t_rec = t0 + np.arange(n_all + 1) * rule.dt
+    r_rec = np.ascontiguousarray(np.broadcast_to(
+        irregularity(motion.position(t_rec)[:, None] + veh.offset[None, :])[0], (n_all + 1, veh.n_wheels)))
+    G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
+    failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
+                          model.n_structure, M_csr, C_csr, F, reach, Zfull, run_index, veh.blocks_M,
+                          veh.blocks_C, Av_inv,
+                          veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
+                          TOLERANCE * veh.load.max(), u0, v0, a0, keep, r_rec, history.U, history.V, history.A,
+                          history.contact)
+    if failed:
+        raise RuntimeError(f"Hertz contact: Newton did not converge in {failed} steps")
+    return history.after(pre_steps)

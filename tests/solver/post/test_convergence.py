@@ -9,10 +9,10 @@ import openpyxl
 import pytest
 from conftest import case_dict
 
-from solver import CaseError, parse_case, run_sweep
+from solver import parse_case, run_sweep
 from solver.case.refine import refined_case
-from solver.case.size import time_grid
-from solver.post.convergence import TOLERANCE, convergence_cases, convergence_warnings, governing_runs
+from solver.case.size import rail_element_length, time_grid
+from solver.post.convergence import TOLERANCE, convergence_cases, governing_runs
 from solver.post.results import results_schema
 from solver.post.workbook import results_xlsx
 from ttbi.cli import main
@@ -29,13 +29,23 @@ def test_refined_case_halves_the_time_step_and_the_elements():
         assert (half.n_total - half.n_passage) * half.dt == pytest.approx(0.1, abs=half.dt)  # the tail keeps 0.1 s
         assert time_grid(finer_mesh, v) == coarse
     assert finer_mesh.mesh.element_length == 0.75 and fine.mesh.element_length == 1.5
-    d["analysis"]["dt_max"] = 1e-4  # Δt_max governs: ⌈2T/Δt_max⌉ steps, Δt within 1/(2n) of Δt/2
+    d["analysis"]["dt_max"] = 1e-4  # Δt_max governs: still exactly twice the steps
     case = parse_case(d)
     coarse, half = time_grid(case, 60.0), time_grid(refined_case(case, 2, 1), 60.0)
-    assert coarse.dt / 2 * (1 - 1e-12) <= half.dt * (1 - 1e-12) <= coarse.dt / 2 * (1 + 1 / (2 * coarse.n_passage))
-    d["analysis"]["time_steps"], d["analysis"]["dt_max"] = 600_000, None
-    with pytest.raises(CaseError, match="time_steps"):
-        refined_case(parse_case(d))
+    assert half.n_passage == 2 * coarse.n_passage > 2 * d["analysis"]["time_steps"]
+
+
+def test_the_default_model_is_refined_past_its_own_rules():
+    """Hertz contact: the contact model's time-step rule and the rail-mesh rule govern the default model, so
+    Δt/2 and l/2 must refine past them (the refined case states the finer rail mesh)."""
+    d = case_dict("lou2007-ex1-full")
+    del d["preset"]
+    case = parse_case(d)
+    assert case.hertz and time_grid(case, 104.0).n_passage > d["analysis"]["time_steps"]  # the rule governs
+    fine, finer_mesh = refined_case(case, time=2, space=1), refined_case(case, time=1, space=2)
+    assert time_grid(fine, 104.0).n_passage == 2 * time_grid(case, 104.0).n_passage
+    assert finer_mesh.mesh.rail_element_length == pytest.approx(rail_element_length(case) / 2, rel=1e-12)
+    assert finer_mesh.mesh.element_length == 0.75
 
 
 def test_default_monitors_stay_at_their_points_in_the_refined_mesh():
@@ -122,13 +132,6 @@ def test_governing_runs_are_the_speeds_of_the_peaks_deduplicated():
     assert governing_runs(case, results) == [(0, 0), (0, 1), (0, 2)]
     results = {run: dict(r, running_safety=None) for run, r in results.items()}  # moving forces: no contact peaks
     assert governing_runs(case, results) == [(0, 1)]
-
-
-def test_a_time_step_solve_that_was_not_refined_is_said_so():
-    block = {"items": [], "runs": [{"speed": 104.0, "dt": 5.15e-4, "dt_half": 5.15e-4},
-                                   {"speed": 60.0, "dt": 1e-3, "dt_half": 5.0e-4}]}
-    assert convergence_warnings(block) == ["convergence check: the Δt/2 solve at 104 m/s ran at Δt = 0.000515 s, "
-                                           "not half of 0.000515 s: its changes do not measure the time step"]
 
 
 def test_an_envelope_checks_each_peak_in_the_train_that_governs_it():
