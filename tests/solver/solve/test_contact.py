@@ -15,6 +15,8 @@ from solver import build_model, parse_case
 from solver.case.size import hertz_constant
 from solver.model.kinematics import Motion
 from solver.post.measure import measure
+from solver.post.safety import UNLOADING_FILTER_HZ
+from solver.post.signal import lowpass
 from solver.solve.integrators import StepRule
 from solver.solve.woodbury import march_woodbury
 from solver.sweep import solve_history, time_grid
@@ -159,8 +161,9 @@ def test_results_over_the_bridge_do_not_depend_on_the_approach_length():
 def test_rigid_contact_error_falls_with_the_rail_element():
     """Rigid contact (the paper's, outside the paper preset: the rail continued, a static start) on a uniform track
     at 200 m/s, 4000 steps: the raw contact force's largest error falls as the rail elements shrink (the wheel is
-    glued to the rail's curvature v²N″, which jumps at every node), within 5 % of P at l_r = 0.1 m."""
-    errors = []
+    glued to the rail's curvature v²N″, which jumps at every node), within 5 % of P at l_r = 0.1 m; filtered at
+    20 Hz as the running-safety check reads it, within 1 % over the deck at every l_r."""
+    errors, filtered = [], []
     for l_r in (1.5 / 7, 0.15, 0.1):
         d = small_case(stiff_deck=True)
         d["contact"] = {"model": "rigid"}
@@ -168,6 +171,19 @@ def test_rigid_contact_error_falls_with_the_rail_element():
         d["analysis"]["time_steps"] = 4000
         model = build_model(parse_case(d))
         h = solve_history(model, 200.0)
-        errors.append(float(np.nanmax(np.abs(h.contact / model.vehicles.load[None, :] - 1))))
+        relative = h.contact / model.vehicles.load[None, :]
+        errors.append(float(np.nanmax(np.abs(relative - 1))))
+        filtered.append(max(_filtered_error(relative[:, w], h.wheel_x[:, w], h.time) for w in range(relative.shape[1])))
     assert errors[0] > errors[1] > errors[2]
     assert errors[2] < 0.05, errors
+    assert max(filtered) < 0.01, filtered  # the running-safety filter (20 Hz) leaves the mesh's v/l_r ripple out
+
+
+def _filtered_error(relative: np.ndarray, x: np.ndarray, time: np.ndarray) -> float:
+    """Largest |R̃/P − 1| of one wheel over the deck (6 to 18 m), R̃ its contact force while on the modelled track
+    low-pass filtered as the running-safety check filters it (solver.post.safety; over the bridges, where the
+    filter has settled from the record's start)."""
+    on = np.isfinite(relative)
+    deck = (x[on] >= 6.0) & (x[on] <= 18.0)
+    filtered = lowpass(relative[on], time[1] - time[0], UNLOADING_FILTER_HZ)
+    return float(np.max(np.abs(filtered[deck] - 1)))
