@@ -289,7 +289,10 @@ def assert_same_results(actual, expected, where: str = "$") -> None:
         for i, (a, e) in enumerate(zip(actual, expected)):
             assert_same_results(a, e, f"{where}[{i}]")
     elif isinstance(expected, float) and not isinstance(actual, bool):
-        assert isinstance(actual, (int, float)) and math.isclose(actual, expected, rel_tol=SAME_RTOL, abs_tol=1e-18), \
-            f"{where}: {actual!r} != {expected!r}"
+        # a convergence check's change is a difference of two close peaks over one of them: equal to SAME_RTOL
+        # in absolute terms (its relative error is the peaks' over the change)
+        absolute = SAME_RTOL if where.rsplit(".", 1)[-1].startswith("change_") else 1e-18
+        same = isinstance(actual, (int, float)) and math.isclose(actual, expected, rel_tol=SAME_RTOL, abs_tol=absolute)
+        assert same, f"{where}: {actual!r} != {expected!r}"
     else:
         assert actual == expected, f"{where}: {actual!r} != {expected!r}"

@@ -92,7 +92,9 @@ def test_a_release_01_store_is_upgraded_in_place_and_keeps_its_rows(store_url, s
     with db.session_scope(settings) as session:
         case = store.get_case(session, "c1", "alice")
         job = store.get_owned(session, db.JobRow, "j1", "alice")
-        assert (case.name, case.document, case.created_at.isoformat()) == ("kept", CASE, "2026-11-02T10:00:00+00:00")
+        # read back as the release-0.1 case it is: it runs as the paper preset (solver.case.upgrade_stored_case)
+        assert (case.name, case.document, case.created_at.isoformat()) == (
+            "kept", {**CASE, "preset": "paper"}, "2026-11-02T10:00:00+00:00")
         assert (job.status, job.speeds, job.summary, job.size) == ("succeeded", [90.0, 91.0], {"dof": 42}, 1.5)
         assert store.stored_by_train(session, job) == [{1: {"dmf": 1.25}}]
         assert session.query(db.BlockRow).one().state == "done"
