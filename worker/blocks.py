@@ -1,9 +1,11 @@
 """The block task as a plain function (testable without a broker).
 
 A block leases itself in the store (:func:`app.core.store.claim_block`),
-checks the job's status at the start and between speeds, stores every speed
-as it finishes (an upsert that also renews the lease), and marks itself done;
-the job succeeds once every speed is stored.  A solve that raises fails the
+checks the job's status at the start, solves its speeds one by one and stores the finished ones in one
+short transaction (upserts that also check the job's status and renew the lease) once
+``TTBI_STORE_INTERVAL`` seconds have passed since it last stored, and at its end together with marking
+itself done; the job succeeds once every speed is stored.  (One transaction per speed cost more than the
+speeds of a cheap job, e.g. 1 ms on the modal path, themselves.)  A solve that raises fails the
 job at once with the reason; errors of the store propagate, so the lease runs
 out and the reaper sends the block again (a bounded number of times).  A store transaction that fails on its
 connection (a PostgreSQL restart, connections terminated) is tried again on a fresh one for a while
@@ -17,12 +19,14 @@ from __future__ import annotations
 import logging
 import os
 import socket
+import time
 from collections.abc import Callable
 
 import solver
 from app.core import cache, store
 from app.core.config import Settings
 from app.core.db import CaseRow, transact
+from app.core.store import Claim, Finished
 from solver.case import train_cases
 
 log = logging.getLogger(__name__)
@@ -54,18 +58,47 @@ def run_block(settings: Settings, block_id: int, task_id: str,
         log.info("block %s not run: %s", block_id, claim)
         return f"skipped: {claim}"
     label = f"block {claim.index} of job {claim.job_id}"
-    for speed_index, train, speed in claim.todo:
+    finished: list[Finished] = []
+    models: dict[int, solver.Model] = {}  # by train: the cache's key hashes the case, once a block is enough
+    stored_at = time.monotonic()
+    for n, (speed_index, train, speed) in enumerate(claim.todo):
         try:
-            result = solve(model_for(settings, claim.case_id, train), speed)
+            if train not in models:
+                models[train] = model_for(settings, claim.case_id, train)
+            result = solve(models[train], speed)
         except (Exception, *stop_errors) as exc:  # a failed solve fails the job, with the reason
             reason = f"the solver failed at {speed:g} m/s: {type(exc).__name__}: {exc}"
             if isinstance(exc, stop_errors):
                 reason = f"{label} exceeded the time limit of {settings.task_time_limit:g} s at {speed:g} m/s"
-            transact(settings, store.fail_block, claim, task_id, reason)
+            transact(settings, _store_and_fail, claim, task_id, finished, reason)
             log.warning("%s failed: %s", label, reason)
             return "failed"
-        if not transact(settings, store.record_speed, claim, task_id, speed_index, speed, result):
-            log.info("%s stopped: the job is no longer active or the lease was lost", label)
-            return "stopped"
-    transact(settings, store.finish_block, claim, task_id)
+        finished.append(Finished(speed_index, speed, result))
+        if n + 1 < len(claim.todo) and time.monotonic() - stored_at >= settings.store_interval:
+            if not transact(settings, _store, claim, task_id, finished, False):
+                return _stopped(label)
+            finished, stored_at = [], time.monotonic()
+    if not transact(settings, _store, claim, task_id, finished, True):
+        return _stopped(label)
     return "done"
+
+
+def _store(session, claim: Claim, task_id: str, finished: list[Finished], last: bool) -> bool:
+    """Store the finished speeds and, after the ``last`` ones, mark the block done, in one transaction (False:
+    the block should stop)."""
+    if not store.record_speeds(session, claim, task_id, finished):
+        return False
+    if last:
+        store.finish_block(session, claim, task_id)
+    return True
+
+
+def _stopped(label: str) -> str:
+    log.info("%s stopped: the job is no longer active or the lease was lost", label)
+    return "stopped"
+
+
+def _store_and_fail(session, claim: Claim, task_id: str, finished: list[Finished], reason: str) -> None:
+    """The speeds solved before the failure stored, then the block and its job failed with ``reason``."""
+    store.record_speeds(session, claim, task_id, finished)
+    store.fail_block(session, claim, task_id, reason)

@@ -4,7 +4,7 @@ The API, the worker and Celery are all configured from :class:`Settings`.
 Timeouts must be ordered (docs/service.md, "Timeouts"):
 
     visibility_timeout > task_time_limit > the longest block,
-    lease_seconds > the longest single speed (a block renews its lease after every speed).
+    lease_seconds > store_interval + the longest single speed (a block renews its lease each time it stores).
 
 The validators refuse settings that break that order, and access tokens too short to be secret.
 """
@@ -57,6 +57,10 @@ class Settings(BaseSettings):
 
     # recovery
     lease_seconds: float = Field(120.0, gt=0, description="A running block without a heartbeat this long is lost")
+    store_interval: float = Field(0.5, ge=0, description="A block stores its finished speeds (one transaction, "
+                                                         "which renews its lease and checks the job) once this "
+                                                         "many seconds have passed since it last stored, and at "
+                                                         "its end [s]; 0: after every speed")
     resend_after_seconds: float = Field(300.0, gt=0,
                                         description="A sent block not started this long is sent again (doubling)")
     reaper_interval: float = Field(10.0, gt=0, description="Seconds between two passes of the reaper")
@@ -85,6 +89,9 @@ class Settings(BaseSettings):
         if not self.visibility_timeout > self.task_time_limit:
             raise ValueError("TTBI_VISIBILITY_TIMEOUT must exceed TTBI_TASK_TIME_LIMIT, or Redis redelivers "
                              "tasks that are still running")
+        if not self.lease_seconds > self.store_interval:
+            raise ValueError("TTBI_LEASE_SECONDS must exceed TTBI_STORE_INTERVAL (plus the longest speed): a block "
+                             "renews its lease only when it stores")
         return self
 
     @property

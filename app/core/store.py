@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 from sqlalchemy import and_, case, func, or_, select, update
 from sqlalchemy.dialects import postgresql, sqlite
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, defer
 
 from app.core.config import Settings
 from app.core.db import (
@@ -163,7 +163,7 @@ def set_status(session: Session, job_id: str, status: str, error: str | None = N
 
 def finish_if_complete(session: Session, job_id: str) -> bool:
     """Mark the job succeeded once every speed is stored (decided from the store, not from messages)."""
-    job = session.get(JobRow, job_id)
+    job = session.execute(select(JobRow.status, JobRow.total).where(JobRow.id == job_id)).one_or_none()
     if job is None or job.status not in ACTIVE:
         return False
     if progress(session, [job_id])[job_id] < job.total:
@@ -267,7 +267,7 @@ def claim_block(session: Session, block_id: int, task_id: str, owner: str, setti
     block = session.get(BlockRow, block_id)
     if block is None:
         return "unknown block"
-    job = session.get(JobRow, block.job_id)
+    job = session.get(JobRow, block.job_id, options=[defer(JobRow.summary)])  # its summary only to give up
     if job.status not in ACTIVE:
         return f"job is {job.status}"
     now = utcnow()
@@ -315,21 +315,37 @@ def _insert(session: Session, table):
     return {"sqlite": sqlite, "postgresql": postgresql}[session.get_bind().dialect.name].insert(table)
 
 
+class Finished(NamedTuple):
+    """A speed a block has solved, to store: the job's speed index, the speed [m/s] and its result."""
+
+    index: int
+    speed: float
+    result: dict
+
+
 def upsert_speed(session: Session, job_id: str, speed_index: int, speed: float, result: dict) -> None:
     """Insert or overwrite the result of one speed: keyed by (job, speed index), never duplicated."""
-    values = {"job_id": job_id, "speed_index": speed_index, "speed": speed, "result": result, "stored_at": utcnow()}
-    stmt = _insert(session, SpeedResultRow).values(**values)
-    session.execute(stmt.on_conflict_do_update(index_elements=["job_id", "speed_index"],
-                                               set_={k: stmt.excluded[k] for k in ("speed", "result", "stored_at")}))
+    upsert_speeds(session, job_id, [Finished(speed_index, speed, result)])
+
+
+def upsert_speeds(session: Session, job_id: str, finished: list[Finished]) -> None:
+    """:func:`upsert_speed` of several speeds, in one statement run over their rows."""
+    if not finished:
+        return
+    stmt = _insert(session, SpeedResultRow.__table__)
+    stmt = stmt.on_conflict_do_update(index_elements=["job_id", "speed_index"],
+                                      set_={k: stmt.excluded[k] for k in ("speed", "result", "stored_at")})
+    now = utcnow()
+    session.execute(stmt, [{"job_id": job_id, "speed_index": f.index, "speed": f.speed, "result": f.result,
+                            "stored_at": now} for f in finished])
 
 
 def job_active(session: Session, job_id: str) -> bool:
     return session.scalar(select(JobRow.status).where(JobRow.id == job_id)) in ACTIVE
 
 
-def record_speed(session: Session, claim: Claim, task_id: str, speed_index: int, speed: float,
-                 result: dict) -> bool:
-    """Store one speed and renew the lease; False when the block should stop: the job is no longer active
+def record_speeds(session: Session, claim: Claim, task_id: str, finished: list[Finished]) -> bool:
+    """Store these speeds and renew the lease; False when the block should stop: the job is no longer active
     (the block is then ``cancelled``, if this delivery still holds it), or the lease went to another delivery."""
     if not job_active(session, claim.job_id):
         session.execute(update(BlockRow).where(_holds_lease(claim.block_id, task_id)).values(state=CANCELLED))
@@ -337,7 +353,7 @@ def record_speed(session: Session, claim: Claim, task_id: str, speed_index: int,
     renewed = session.execute(update(BlockRow).where(_holds_lease(claim.block_id, task_id))
                               .values(heartbeat_at=utcnow())).rowcount == 1
     if renewed:
-        upsert_speed(session, claim.job_id, speed_index, speed, result)
+        upsert_speeds(session, claim.job_id, finished)
     return renewed
 
 

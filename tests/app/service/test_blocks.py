@@ -124,7 +124,7 @@ def test_a_lost_lease_stops_the_old_delivery(settings, job):
     set_block(settings, block_id, heartbeat_at=utcnow() - timedelta(seconds=31))
     with session_scope(settings, write=True) as session:
         assert store.claim_block(session, block_id, "new", "host:2", settings).attempts == 2
-        assert not store.record_speed(session, claim, "old", 0, 90.0, {"speed": 90.0})
+        assert not store.record_speeds(session, claim, "old", [store.Finished(0, 90.0, {"speed": 90.0})])
     assert results(settings, job_id) == []
 
 
