@@ -19,7 +19,8 @@ Figures are medians over the rounds; overhead = service / CLI ``run_sweep`` - 1.
 Then ``GET /v1/jobs/{id}/results`` of a finished job (this tree) from parallel loopback clients, bounded
 in count and time: requests per second and latency percentiles.
 
-Figures go to bench/results/bench_service.json and the "Service" section of docs/performance.md.  The
+Figures go to bench/results/bench_service.json (``hslm``: bench_service_hslm.json) and the "Service" section
+of docs/performance.md (``hslm``: "Service: the HSLM envelope").  The
 machine is shared: compare figures of one run with each other.
 """
 
@@ -47,7 +48,10 @@ import httpx
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {"ex1": ROOT / "examples" / "cases" / "lou2007-ex1-full.json",
          "hslm": ROOT / "bench" / "cases" / "hslm-a-20m-envelope.json"}
-RESULTS = ROOT / "bench" / "results" / "bench_service.json"
+#: Results file and section of docs/performance.md per case.
+RESULTS = {"ex1": ROOT / "bench" / "results" / "bench_service.json",
+           "hslm": ROOT / "bench" / "results" / "bench_service_hslm.json"}
+SECTION = {"ex1": "## Service", "hslm": "## Service: the HSLM envelope"}
 PERFORMANCE = ROOT / "docs" / "performance.md"
 
 
@@ -198,7 +202,7 @@ def load(url: str, job_id: str, requests: int, seconds_max: float, clients: int 
 
 
 def markdown(report: dict) -> str:
-    lines = ["## Service", "",
+    lines = [SECTION[report["case"]], "",
              f"`python bench/bench_service.py --case {report['case']}` on {report['machine']}, {report['date']}, load "
              f"average {report['load_average']} before the run (a shared machine: compare the figures of one run "
              f"with each other). {report['case_text']}; blocks of 8 speeds, SQLite store, Redis on loopback; "
@@ -226,10 +230,10 @@ def markdown(report: dict) -> str:
     return "\n".join(lines)
 
 
-def write_performance(section: str) -> None:
-    """Put the Service section into docs/performance.md, leaving every other section as it is."""
+def write_performance(section: str, heading: str) -> None:
+    """Put the section under ``heading`` into docs/performance.md, leaving every other section as it is."""
     text = PERFORMANCE.read_text() if PERFORMANCE.exists() else "# Performance\n\n"
-    pattern = re.compile(r"^## Service\n.*?(?=^## |\Z)", re.S | re.M)
+    pattern = re.compile(rf"^{re.escape(heading)}\n.*?(?=^## |\Z)", re.S | re.M)
     text = pattern.sub(section + "\n", text) if pattern.search(text) else text.rstrip("\n") + "\n\n" + section + "\n"
     PERFORMANCE.write_text(text)
 
@@ -287,9 +291,8 @@ def main() -> None:
                 service.close()
             stop(redis)
     if not args.no_write:
-        RESULTS.parent.mkdir(parents=True, exist_ok=True)
-        RESULTS.write_text(json.dumps(report, indent=2) + "\n")
-        write_performance(markdown(report))
+        RESULTS[args.case].write_text(json.dumps(report, indent=2) + "\n")
+        write_performance(markdown(report), SECTION[args.case])
     print(markdown(report))
 
 
