@@ -146,7 +146,8 @@ def _march_span(n_samples, dt, v, offset, load, start, L, EI, inv_mass, omega, z
     Axle by axle over the steps it is on the span: the quasi-static influence lines into disp and moment and
     the modal forces Σ_h P_h φ_n(x_h) (sin nθ by the Chebyshev recurrence from sin θ and cos θ, θ = πx/L
     advancing by δ = πvΔt/L a step: sin(θ₀ + mδ) = sin θ₀ cos mδ + cos θ₀ sin mδ from a table of mδ); then
-    mode by mode the exact stepping; then the modes' dynamic parts into the monitors."""
+    step by step the exact stepping of every mode (the modes side by side: independent recurrences, each
+    computed as alone); then the modes' dynamic parts into the monitors."""
     N = omega.size
     J = a_mon.size
     delta = math.pi * v * dt / L
@@ -188,28 +189,29 @@ def _march_span(n_samples, dt, v, offset, load, start, L, EI, inv_mass, omega, z
                     moment[j, k + m] += P * a * b / L
     dyn = np.empty((N, n_samples))  # q_n − u_n/ω_n²: the mode's part beyond its quasi-static one
     qdd = np.empty((N, n_samples))
-    for n in range(N):
-        w2 = omega[n] * omega[n]
-        damping = 2.0 * zeta[n] * omega[n]
-        P00, P01, P10, P11 = Phi[n, 0, 0], Phi[n, 0, 1], Phi[n, 1, 0], Phi[n, 1, 1]
-        a0, a1, b0, b1 = ca[n, 0], ca[n, 1], cb[n, 0], cb[n, 1]
-        q = qd = u_prev = 0.0
-        for k in range(n_samples):
+    w2 = omega * omega
+    damping = 2.0 * zeta * omega
+    q, qd, u_prev = np.zeros(N), np.zeros(N), np.zeros(N)
+    for k in range(n_samples):  # the modes side by side: N independent recurrences keep the core busy
+        for n in range(N):
             u = force[n, k] * inv_mass
             if k > 0:
-                q, qd = P00 * q + P01 * qd + a0 * u_prev + b0 * u, P10 * q + P11 * qd + a1 * u_prev + b1 * u
-            dyn[n, k] = q - u / w2
-            qdd[n, k] = u - damping * qd - w2 * q
-            u_prev = u
+                q[n], qd[n] = (Phi[n, 0, 0] * q[n] + Phi[n, 0, 1] * qd[n] + ca[n, 0] * u_prev[n] + cb[n, 0] * u,
+                               Phi[n, 1, 0] * q[n] + Phi[n, 1, 1] * qd[n] + ca[n, 1] * u_prev[n] + cb[n, 1] * u)
+            dyn[n, k] = q[n] - u / w2[n]
+            qdd[n, k] = u - damping[n] * qd[n] - w2[n] * q[n]
+            u_prev[n] = u
+    phi, bending = np.empty(N), np.empty(N)
     for j in range(J):
         for n in range(N):
             kn = (n + 1) * math.pi / L
-            phi = math.sin((n + 1) * math.pi * a_mon[j] / L)
-            bending = EI * kn * kn * phi
-            for k in range(n_samples):
-                disp[j, k] += phi * dyn[n, k]
-                moment[j, k] += bending * dyn[n, k]
-                accel[j, k] += phi * qdd[n, k]
+            phi[n] = math.sin((n + 1) * math.pi * a_mon[j] / L)
+            bending[n] = EI * kn * kn * phi[n]
+        for k in range(n_samples):
+            for n in range(N):
+                disp[j, k] += phi[n] * dyn[n, k]
+                moment[j, k] += bending[n] * dyn[n, k]
+                accel[j, k] += phi[n] * qdd[n, k]
 
 
 def modal_series(model: Model, speed: float, dt: float, n_samples: int) -> dict[str, dict[str, np.ndarray]]:
