@@ -14,6 +14,7 @@ from celery import Celery, signals
 from app.core import cache, db
 from app.core.config import get_settings
 from app.core.queue import celery_config
+from worker.warmup import warm_up
 
 celery_app = Celery("ttbi", include=["worker.tasks"])
 celery_app.conf.update(celery_config(get_settings()))
@@ -24,10 +25,12 @@ app = celery_app  # ``celery -A worker.celery_app`` finds it under either name
 def _create_schema(**_) -> None:
     """Create the tables, then close every connection: the main process forks pool children at any time
     (a child that died is replaced), and SQLite's state must never cross a fork.  The main process holds
-    no database connection; the reaper runs in the API (:mod:`app.service.reaper`)."""
+    no database connection; the reaper runs in the API (:mod:`app.service.reaper`).  Then load the solver's
+    kernels (:func:`worker.warmup.warm_up`), which every child inherits."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     db.create_schema(get_settings())
     db.close_engines()
+    warm_up()  # the solver's kernels loaded here, before the pool forks: no child loads them on its first block
 
 
 @signals.worker_process_init.connect

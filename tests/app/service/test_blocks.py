@@ -16,6 +16,7 @@ from app.core.db import BlockRow, JobRow, SpeedResultRow, create_schema, session
 from app.service.jobs import check_size, plan
 from solver.case import train_cases
 from worker.blocks import run_block
+from worker.warmup import WARM_UP_CASES, warm_up
 
 from .support import VERIFICATION
 
@@ -184,3 +185,11 @@ def test_an_envelope_block_runs_each_train_and_its_label_names_them(settings):
         assert stored[k]["monitors"] == expected["monitors"], (k, t)  # the same solve, stored as JSON
     assert stored[0]["monitors"] != stored[2]["monitors"]  # the two trains differ at 90 m/s
     assert job_row(settings, job.id).status == "succeeded"
+
+
+def test_the_worker_warm_up_runs_both_solution_paths(caplog):
+    """The warm-up the worker runs before it forks its pool: its cases are valid, one on each path."""
+    assert [solver.parse_case(d).analysis.solution for d in WARM_UP_CASES] == ["finite_element", "modal"]
+    with caplog.at_level("INFO", logger="worker.warmup"):
+        assert warm_up()
+    assert "solver kernels loaded" in caplog.text
