@@ -1,13 +1,14 @@
 """Results of the shipped examples, this source tree against a baseline tree: a change for speed changes no result.
 
-Run:  python bench/compare_examples.py --baseline DIR [--workers 2] [--keep OUT] [--no-write]
+Run:  python bench/compare_examples.py --baseline DIR [--workers 2] [--only NAME ...] [--no-write]
 
 Runs ``ttbi sweep`` on every shipped case (examples/cases/*.json, examples/checks/*.json,
 bench/cases/*.json) from this tree and from ``DIR`` (another checkout of the project, e.g.
 ``git archive main | tar -x -C DIR``), and compares the two results documents number by number: each
 list of numbers (a quantity over the speeds) by max |a − b| / max |b| over the list, each single number
 by |a − b| / |b|.  Any other difference (a string, a key, a null) is listed.  Writes the largest relative
-difference per case to bench/results/compare_examples.json.
+difference per case to bench/results/compare_examples.json (``--only``: the cases whose file name contains
+one of the NAMEs, merged into the cases already there).
 """
 
 from __future__ import annotations
@@ -80,11 +81,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", type=Path, required=True, help="another source tree of the project")
     parser.add_argument("--workers", type=int, default=2, help="ttbi sweep --workers (default 2)")
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="only the cases whose file name contains a NAME")
     parser.add_argument("--no-write", action="store_true", help="print only")
     args = parser.parse_args()
-    report = {"baseline": str(args.baseline), "cases": {}}
+    cases = [c for c in CASES if not args.only or any(n in c.name for n in args.only)]
+    report = json.loads(RESULTS.read_text()) if args.only and RESULTS.exists() else {"cases": {}}
+    report["baseline"] = str(args.baseline)
     with tempfile.TemporaryDirectory() as tmp:
-        for case in CASES:
+        for case in cases:
             name = case.relative_to(ROOT).as_posix()
             this = sweep(ROOT, case, Path(tmp) / "this" / case.stem, args.workers)
             base = sweep(args.baseline.resolve(), case, Path(tmp) / "base" / case.stem, args.workers)
