@@ -163,7 +163,7 @@ def set_status(session: Session, job_id: str, status: str, error: str | None = N
 
 def finish_if_complete(session: Session, job_id: str) -> bool:
     """Mark the job succeeded once every speed is stored (decided from the store, not from messages)."""
-    job = session.get(JobRow, job_id)
+    job = session.get(JobRow, job_id, options=[defer(JobRow.summary)])  # read (and parsed) only when needed
     if job is None or job.status not in ACTIVE:
         return False
     if progress(session, [job_id])[job_id] < job.total:
