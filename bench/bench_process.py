@@ -14,7 +14,8 @@ Commands (:data:`COMMANDS`):
 * ``ex1-w1``, ``ex1-w2`` — ``ttbi sweep`` of Example 1 (96 speeds × 2000 steps) with 1 and 2 workers;
 * ``hslm-w1``, ``hslm-w2`` — ``ttbi sweep`` of bench/cases/hslm-a-20m-envelope.json, the HSLM-A1…A10
   envelope on the 20 m span of bench/bench_hslm.py (one case listing the ten trains, ``"solution": "auto"``,
-  57 speeds).
+  57 speeds); ``hslm-1speed`` — the same at one speed (ten trains × 1): what a process costs before its
+  speeds (interpreter, imports, numba's set-up and kernel loading, ten models, writing the files).
 
 Writes bench/results/bench_process.json (merged by command: a run with ``--only`` keeps the other
 commands' figures).  Compare figures of one run with each other: the machine is shared.
@@ -47,6 +48,7 @@ COMMANDS = {
     "ex1-w2": [*_SWEEP, "2", str(EX1)],
     "hslm-w1": [*_SWEEP, "1", str(HSLM)],
     "hslm-w2": [*_SWEEP, "2", str(HSLM)],
+    "hslm-1speed": [*_SWEEP, "1", "--speeds", "50:50:1", str(HSLM)],
 }
 
 
