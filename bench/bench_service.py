@@ -204,7 +204,7 @@ def load(url: str, job_id: str, requests: int, seconds_max: float, clients: int 
 def markdown(report: dict) -> str:
     lines = [SECTION[report["case"]], "",
              f"`python bench/bench_service.py --case {report['case']}` on {report['machine']}, {report['date']}, load "
-             f"average {report['load_average']} before the run (a shared machine: compare the figures of one run "
+             f"average {report['load_average']:.1f} before the run (a shared machine: compare the figures of one run "
              f"with each other). {report['case_text']}; blocks of 8 speeds, SQLite store, Redis on loopback; "
              f"medians of {report['repeat']} rounds, each with a fresh worker.", "",
              "| tree | worker processes | service, cold [s] | service, warm [s] | CLI `run_sweep` [s] "
@@ -216,8 +216,9 @@ def markdown(report: dict) -> str:
                      f"{row['cli_run_sweep_s']:.2f} | {row['cli_process_s']:.2f} | {row['overhead_cold']:+.0%} | "
                      f"{row['overhead_warm']:+.0%} | {row['one_speed_s']:.3f} | {row['one_speed_client_s']:.3f} |")
     lines += ["", "Service time is the job's stored `finished_at − created_at`; cold is the first job after "
-              "the worker started (each pool process loads the compiled kernels and builds the model once), "
-              "warm the second; overhead = service / CLI `run_sweep` − 1. The CLI time is "
+              "the worker started (its pool processes build the model; the worker loads the solver's kernels before it "
+              "forks them, worker/warmup.py, where a baseline without that loads them in its cold job), warm the "
+              "second; overhead = service / CLI `run_sweep` − 1. The CLI time is "
               "`solver.run_sweep(case, workers=N)` inside its process (model, static reference, all speeds on "
               "N threads); the whole `ttbi sweep` adds the interpreter, imports and writing the files. The "
               "1-speed job (the case's first speed) runs on the warm worker; *client* is from sending the POST "
