@@ -211,6 +211,8 @@ def test_open_mode_says_so_and_short_tokens_are_refused(make_client, caplog):
         Settings(api_tokens="short,also-short")
     with pytest.raises(ValueError, match="VISIBILITY_TIMEOUT"):
         Settings(task_time_limit=100, visibility_timeout=50)
+    with pytest.raises(ValueError, match="LEASE_SECONDS must exceed TTBI_STORE_INTERVAL"):
+        Settings(lease_seconds=0.5, store_interval=0.5)
 
 
 def test_results_csv_and_svg_are_safe(client):
