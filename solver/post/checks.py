@@ -44,7 +44,7 @@ DECK_ACCELERATION_LIMIT = {"ballasted": 3.5, "direct_fastening": 5.0}
 #: EN 1990 A2.4.4.3.1, Table A2.9: vertical car-body acceleration b_v [m/s²] by level of comfort.
 COMFORT_LIMIT = {"very_good": 1.0, "good": 1.3, "acceptable": 2.0}
 #: Where the running-safety limits come from (the limits themselves are the case's ``checks``).
-UNLOADING_CLAUSE = "running safety: wheel unloading ratio ΔP/P (0.6, the usual train–bridge limit, GB 5599)"
+UNLOADING_CLAUSE = "running safety: wheel unloading ratio ΔP/P (default limit 0.6: set the one your code gives)"
 CONTACT_LOSS_CLAUSE = "running safety: the wheels stay in contact with the rail over the bridges"
 #: EN 1991-2, 6.4.6.2(1): speeds up to this factor × the design (maximum line) speed.
 SPEED_FACTOR = 1.2
