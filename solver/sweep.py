@@ -35,7 +35,7 @@ from solver.post.convergence import convergence_block, convergence_cases, conver
 from solver.post.envelope import envelope_document, speed_index, train_and_speed
 from solver.post.measure import Measurements, measure
 from solver.post.results import results_document
-from solver.post.safety import running_safety
+from solver.post.safety import running_safety, runs_of
 from solver.post.signal import lowpass
 from solver.solve.direct import march_direct
 from solver.solve.integrators import StepRule
@@ -170,12 +170,10 @@ def contact_losses(model: Model, m: Measurements) -> list[dict]:
     "x" [m] where it leaves the rail, "duration" [s]}`` in order of time."""
     out = []
     lost = m.contact == 0.0  # NaN (off the modelled track) is not a loss
-    dt = float(m.time[1] - m.time[0]) if m.time.size > 1 else 0.0
     for h in range(lost.shape[1]):
-        edges = np.diff(np.concatenate([[0], lost[:, h].astype(np.int8), [0]]))
-        for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        for start, stop in zip(*runs_of(lost[:, h])):
             out.append({"wheel": h, "vehicle": int(model.vehicles.wheel_vehicle[h]), "time": float(m.time[start]),
-                        "x": float(m.wheel_x[start, h]), "duration": (stop - start) * dt})
+                        "x": float(m.wheel_x[start, h]), "duration": (stop - start) * m.dt})
     return sorted(out, key=lambda loss: loss["time"])
 
 

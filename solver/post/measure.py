@@ -40,6 +40,11 @@ class Measurements:
     contact: np.ndarray
     wheel_x: np.ndarray
 
+    @property
+    def dt(self) -> float:
+        """The time step of the series [s] (0 for a single instant)."""
+        return float(self.time[1] - self.time[0]) if self.time.size > 1 else 0.0
+
 
 def _gather(X: np.ndarray, dofs: np.ndarray) -> np.ndarray:
     """X[:, dofs] with zero where a DOF is fixed (−1); ``dofs`` may be (T, ..., 4) aligned with X's rows."""

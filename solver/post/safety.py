@@ -40,7 +40,7 @@ def running_safety(m: Measurements, vehicles: VehicleSet, bridge_start: float, b
     wheels = np.flatnonzero(vehicles.bogie_y >= 0)
     if wheels.size == 0:
         return None
-    dt = float(m.time[1] - m.time[0]) if m.time.size > 1 else 0.0
+    dt = m.dt
     tol = 1e-9
     ratio = ratio_raw = -np.inf
     max_force = -np.inf
@@ -69,7 +69,11 @@ def running_safety(m: Measurements, vehicles: VehicleSet, bridge_start: float, b
 
 def _losses(lost: np.ndarray, x: np.ndarray, dt: float, wheel: int, vehicle: int) -> list[dict]:
     """Each run of consecutive instants in ``lost``: its start x [m] and duration (instants × Δt) [s]."""
-    edges = np.diff(np.concatenate(([0], lost.astype(np.int8), [0])))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     return [{"wheel": wheel, "vehicle": vehicle, "x": float(x[s]), "duration": float((e - s) * dt)}
-            for s, e in zip(starts, ends)]
+            for s, e in zip(*runs_of(lost))]
+
+
+def runs_of(lost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first instant of each run of consecutive True in ``lost`` and the instant after its last."""
+    edges = np.diff(np.concatenate(([0], lost.astype(np.int8), [0])))
+    return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
