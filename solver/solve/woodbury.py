@@ -157,17 +157,6 @@ def _scatter_dofs(value, row, dofs, x):
             x[dofs[k]] += value * row[k]
 
 
-@njit(cache=True)
-def _block_product(blocks, x, out):
-    """out = blockdiag(blocks) x for (n_blocks, 6, 6) vehicle blocks."""
-    for j in range(blocks.shape[0]):
-        for p in range(6):
-            s = 0.0
-            for q in range(6):
-                s += blocks[j, p, q] * x[6 * j + q]
-            out[6 * j + p] = s
-
-
 @njit(cache=True, fastmath=True)
 def _influence_rows(Zfull, run_index, dofs, N, out):
     """out = A_ss0⁻¹ Nᵀ for a wheel on DOFs ``dofs`` with shape row N (uses the symmetry of A_ss0)."""
@@ -357,7 +346,7 @@ def _table_entry(Zfull, run_index, N_i, d_i, N_j, d_j):
 
 
 @njit(cache=True)
-def _blocks_times(blocks, x, out):
+def _block_product(blocks, x, out):
     """out = blockdiag(blocks) x for (n_blocks, nb, nb) vehicle blocks."""
     nb = blocks.shape[1]
     for j in range(blocks.shape[0]):
@@ -411,12 +400,12 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, M_csr,
                 _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], r_s)
         profile_solve(cb, reach, r_s, u_eq[:n_s])
         if n_v > 0:
-            _blocks_times(Mv, hM[n_s:], r_v)
-            _blocks_times(Cv, hC[n_s:], w_v)
+            _block_product(Mv, hM[n_s:], r_v)
+            _block_product(Cv, hC[n_s:], w_v)
             r_v += w_v
             for i in range(n_hz):
                 r_v[wheelset[hz[i]]] += load[hz[i]]
-            _blocks_times(Av_inv, r_v, w_v)
+            _block_product(Av_inv, r_v, w_v)
             u_eq[n_s:] = w_v
         x_s = u_eq[:n_s]
         for i in range(n_hz):  # free compressions and the flexibility G
@@ -497,6 +486,21 @@ def _record(u, v, a, keep, t, v0, accel, offset, l, running_dofs, n_s, wheelset,
         R[h] = hertz_force(d, G[h])
 
 
+def running_rows(model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """The structure DOFs of the running surface (the rows of A_ss0⁻¹ the kernels tabulate) and, per structure
+    DOF, its row in that table (−1 where it has none)."""
+    running = np.unique(model.running_dofs[model.running_dofs >= 0])
+    run_index = np.full(model.n_structure, -1, dtype=np.int64)
+    run_index[running] = np.arange(running.size)
+    return running, run_index
+
+
+def vehicle_inverse(model: Model, c0: float, c1: float) -> np.ndarray:
+    """A_vv⁻¹ = (K_vj + c0 M_vj + c1 C_vj)⁻¹ of every vehicle block (the empty blocks where there are none)."""
+    veh = model.vehicles
+    return np.linalg.inv(veh.blocks_K + c0 * veh.blocks_M + c1 * veh.blocks_C) if veh.n_dof else veh.blocks_M
+
+
 class SpeedFactors:
     """What the kernel needs that depends on Δt (one per speed): the banded factor of A_ss0, the rows
     of A_ss0⁻¹ at the running DOFs, and the condensed vehicle terms A_vv⁻¹, A_vv⁻¹ b_h and D_hk."""
@@ -506,14 +510,12 @@ class SpeedFactors:
         c0, c1 = c[4], c[5]
         A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
         self.cholesky, self.bandwidth, lapack_factor = banded_factor(A_ss0)
-        running = np.unique(model.running_dofs[model.running_dofs >= 0])
-        self.run_index = np.full(model.n_structure, -1, dtype=np.int64)
-        self.run_index[running] = np.arange(running.size)
+        running, self.run_index = running_rows(model)
         veh = model.vehicles
         has_veh = veh.n_dof > 0
         self.Zfull = _inverse_rows(lapack_factor, running) if has_veh else np.zeros((1, model.n_structure))
         self.Mv, self.Cv = veh.blocks_M, veh.blocks_C
-        self.Av_inv = np.linalg.inv(veh.blocks_K + c0 * veh.blocks_M + c1 * veh.blocks_C) if has_veh else self.Mv
+        self.Av_inv = vehicle_inverse(model, c0, c1)
         W = veh.n_wheels
         self.wheel_block = veh.wheel_block  # the vehicle block of each wheel, −1 without one
         self.Binv = np.zeros((W, 6))
@@ -591,15 +593,13 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     veh = model.vehicles
     A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
     F, _, _ = banded_factor(A_ss0)
-    running = np.unique(model.running_dofs[model.running_dofs >= 0])
-    run_index = np.full(model.n_structure, -1, dtype=np.int64)
-    run_index[running] = np.arange(running.size)
+    running, run_index = running_rows(model)
     has_sets = bool(np.any(veh.wheelset >= 0))
     reach = profile_reach(F)
     Zfull = np.zeros((running.size if has_sets else 1, model.n_structure))
     if has_sets:
         profile_rows(F, reach, running, Zfull)
-    Av_inv = np.linalg.inv(veh.blocks_K + c0 * veh.blocks_M + c1 * veh.blocks_C) if veh.n_dof else veh.blocks_M
+    Av_inv = vehicle_inverse(model, c0, c1)
     t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
     irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
     M_csr, C_csr = ((X.indptr.astype(np.int64), X.indices.astype(np.int64), X.data) for X in (model.M_s.tocsr(),
