@@ -43,7 +43,7 @@ STEPS_PER_PERIOD = 10
 #: Outside the paper preset the train rolls PRE_ROLL seconds on the rail's continuation before t = 0 (leading
 #: axle at x = 0), from the static equilibrium there, so that the start-up has died out when the passage begins.
 PRE_ROLL = 0.1
-GRAVITY = 9.81  # m/s² (solver.model.vehicles.G)
+GRAVITY = 9.81  # standard gravity g [m/s²]
 STATIC_COPIES = 3  # n_s × positions arrays alive at once in the static reference (loads, displacements, measures)
 
 
@@ -152,6 +152,14 @@ def hertz_constant(wheel_radius: float) -> float:
     return 4.57e-8 * wheel_radius ** -0.149
 
 
+def static_wheel_loads(m_w: float, m_t: float, m_c: float, L1: float, L2: float) -> tuple[float, float]:
+    """Static wheel load P_h [N] (eq. 28) on the rear bogie's wheels, (m_w + m_t/2 + m_c/2 · L2/(L1+L2)) g, and
+    on the front bogie's (L1 in place of L2); masses [kg], L1, L2 [m] from the car-body CG to the rear and front
+    bogies."""
+    return ((m_w + m_t / 2 + m_c / 2 * L2 / (L1 + L2)) * GRAVITY,
+            (m_w + m_t / 2 + m_c / 2 * L1 / (L1 + L2)) * GRAVITY)
+
+
 def contact_time_step(case: Case, speed: float) -> float | None:
     """The largest Δt [s] Hertz contact allows at ``speed`` [m/s], or None (rigid contact, paper preset):
     STEPS_PER_ELEMENT steps while a wheel crosses a rail element (the mesh excites the wheel–rail system at
@@ -167,8 +175,7 @@ def contact_time_step(case: Case, speed: float) -> float | None:
     for block in sprung:
         g = block.geometry
         m_w, m_t, m_c = block.wheelset.mass, block.bogie.mass, block.car_body.mass
-        for share in (g.L1, g.L2):  # each bogie's static wheel load (eq. 28)
-            P = (m_w + m_t / 2 + m_c / 2 * share / (g.L1 + g.L2)) * GRAVITY
+        for P in static_wheel_loads(m_w, m_t, m_c, g.L1, g.L2):  # each bogie's
             k_H = 2 * 1.5 * (P / 2) ** (1 / 3) / G  # two wheels, dR/dδ at δ0 = G (P/2)^⅔
             k = 1 / (1 / k_H + beta / (2 * case.track.bed.stiffness)) if beta > 0 and case.track else k_H
             dt = min(dt, 2 * math.pi * math.sqrt(m_w / k) / STEPS_PER_PERIOD)

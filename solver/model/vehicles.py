@@ -43,11 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.case import Case
-from solver.case.size import hertz_constant
+from solver.case.size import hertz_constant, static_wheel_loads
 from solver.model.trains import CarSpec, train_layout
-
-#: Standard gravity [m/s²].
-G = 9.81
 
 
 @dataclass
@@ -195,8 +192,7 @@ def build_vehicles(case: Case) -> VehicleSet:
         rear_y, rear_th, front_y, front_th = _bogie_dofs(car)
         base = nb * block if car.has_dof else -1
         vehicle_dof.append(base)
-        P_rear = (mw + mt / 2 + mc / 2 * L2 / (L1 + L2)) * G
-        P_front = (mw + mt / 2 + mc / 2 * L1 / (L1 + L2)) * G
+        P_rear, P_front = static_wheel_loads(mw, mt, mc, L1, L2)
         front_centre = car.front
         rear_centre = front_centre - L2 - L1
         wheel = 0

@@ -8,9 +8,9 @@ import pytest
 from conftest import case_dict
 
 from solver import build_model, case_summary, parse_case, results_document, solve_speed, static_reference
+from solver.case.size import GRAVITY as G
 from solver.model.elements import hermite
 from solver.model.kinematics import Motion
-from solver.model.vehicles import G
 from solver.post.measure import measure
 
 RTOL = 1e-3  # ±0.1 %

@@ -14,8 +14,8 @@ from conftest import ROOT, case_dict
 from solver import build_model, parse_case, run_sweep, solve_speed
 from solver.case.describe import describe_train
 from solver.case.library import HSLM_A, hslm_a_axles
+from solver.case.size import GRAVITY as G
 from solver.model.trains import train_layout
-from solver.model.vehicles import G
 from solver.post.results import results_schema
 from tests.solver.case.test_case_validation import assert_error
 from tests.solver.solve.test_paths_agree import assert_paths_agree
