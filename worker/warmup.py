@@ -3,7 +3,8 @@
 numba loads each kernel from its cache on the first call in a process, and the first call of any kernel
 first sets numba itself up: about 0.3–0.5 s of a process, before the kernels' own loading.  A pool child
 that did this on its first block would add it to that job (the "cold" job).  :func:`warm_up` solves two
-small cases — the paper's vehicle on a track, on the finite-element path, and moving forces on the modal
+small cases — the paper's vehicle on a track on the finite-element path, with Hertz contact (the default)
+and with the paper preset's rigid contact (each has a kernel of its own), and moving forces on the modal
 path — one speed each, so that every kernel a block calls is loaded in the main process, and each pool
 child, forked from it, starts with them.  A warm-up that fails is logged and the worker starts anyway
 (its blocks then load what they need themselves).  No model of a job is built or cached here
@@ -23,12 +24,14 @@ _SPAN = {"spans": [10.0], "E": 3.0e10, "I": 0.8, "mass_per_length": 15000.0, "da
 _SPEED = {"start": 50.0, "stop": 50.0, "step": 1.0}
 _TRACK = {"left_approach": 6.0, "right_approach": 6.0, "rail": {"E": 2.06e11, "I": 4.074e-5, "mass_per_length": 103.0,
           "damping_ratio": 0.0}, "bed": {"stiffness": 1.316e8, "damping": 6.42e4}, "rail_ends": "pinned"}
-#: Two small cases, the finite-element path (the paper's vehicle on a track) and the modal one (moving
-#: forces, no track): a few milliseconds each once loaded.
+_VEHICLE_ON_TRACK = {"name": "warm-up: one vehicle on a 10 m span with track", "train": {
+    "library": "lou2007-table1", "n_vehicles": 1}, "track": _TRACK, "bridges": [_SPAN], "mesh": {"element_length": 2.0},
+    "analysis": {"speeds": _SPEED, "time_steps": 50}}
+#: Small cases, the finite-element path (the paper's vehicle on a track, Hertz and rigid contact) and the modal
+#: one (moving forces, no track): a few milliseconds each once loaded.
 WARM_UP_CASES = (
-    {"name": "warm-up: one vehicle on a 10 m span with track", "train": {"library": "lou2007-table1",
-     "n_vehicles": 1}, "track": _TRACK, "bridges": [_SPAN], "mesh": {"element_length": 2.0},
-     "analysis": {"speeds": _SPEED, "time_steps": 50}},
+    _VEHICLE_ON_TRACK,
+    {**_VEHICLE_ON_TRACK, "preset": "paper"},
     {"name": "warm-up: two moving forces on a 10 m span", "train": {"axles": [{"x": 0.0, "load": 1.0e5},
      {"x": 3.0, "load": 1.0e5}]}, "track": None, "bridges": [_SPAN], "mesh": {"element_length": 2.0},
      "analysis": {"speeds": _SPEED, "time_steps": 50, "solution": "modal"}},

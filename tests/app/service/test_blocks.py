@@ -188,8 +188,11 @@ def test_an_envelope_block_runs_each_train_and_its_label_names_them(settings):
 
 
 def test_the_worker_warm_up_runs_both_solution_paths(caplog):
-    """The warm-up the worker runs before it forks its pool: its cases are valid, one on each path."""
-    assert [solver.parse_case(d).analysis.solution for d in WARM_UP_CASES] == ["finite_element", "modal"]
+    """The warm-up the worker runs before it forks its pool: its cases are valid, one on each path and, on the
+    finite elements, one for each contact model (each has a kernel of its own)."""
+    cases = [solver.parse_case(d) for d in WARM_UP_CASES]
+    assert [c.analysis.solution for c in cases] == ["finite_element", "finite_element", "modal"]
+    assert [c.contact_model.model for c in cases[:2]] == ["hertz", "rigid"]
     with caplog.at_level("INFO", logger="worker.warmup"):
         assert warm_up()
     assert "solver kernels loaded" in caplog.text
