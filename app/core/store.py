@@ -401,13 +401,9 @@ class Finished(NamedTuple):
     result: dict
 
 
-def upsert_speed(session: Session, job_id: str, speed_index: int, speed: float, result: dict) -> None:
-    """Insert or overwrite the result of one speed: keyed by (job, speed index), never duplicated."""
-    upsert_speeds(session, job_id, [Finished(speed_index, speed, result)])
-
-
 def upsert_speeds(session: Session, job_id: str, finished: list[Finished]) -> None:
-    """:func:`upsert_speed` of several speeds, in one statement run over their rows."""
+    """Insert or overwrite the results of these speeds, in one statement run over their rows: keyed by (job,
+    speed index), never duplicated."""
     if not finished:
         return
     stmt = _insert(session, SpeedResultRow.__table__)

@@ -65,8 +65,7 @@ def test_a_block_stores_every_speed_and_a_rerun_overwrites(settings, job):
     assert [i for i, _ in first] == [0, 1, 2] and job_row(settings, job_id).status == "succeeded"
     with session_scope(settings, write=True) as session:  # a rerun of every speed (e.g. after a crash)
         session.execute(SpeedResultRow.__table__.delete().where(SpeedResultRow.speed_index == 1))
-        for i, r in first:
-            store.upsert_speed(session, job_id, i, SPEEDS[i], {**r, "rerun": True})
+        store.upsert_speeds(session, job_id, [store.Finished(i, SPEEDS[i], {**r, "rerun": True}) for i, r in first])
         assert session.scalar(select(func.count()).select_from(SpeedResultRow)) == 3
     assert all(r.get("rerun") for _, r in results(settings, job_id))
     assert run_block(settings, block_id, "t2").startswith("skipped: job is succeeded")
