@@ -72,7 +72,7 @@ def run_block(settings: Settings, block_id: int, task_id: str,
             result = solve(models[train, refinement], speed)
         except (Exception, *stop_errors) as exc:  # a failed solve fails the job, with the reason
             reason = f"the solver failed at {speed:g} m/s: {type(exc).__name__}: {exc}"
-            if isinstance(exc, stop_errors):
+            if _caused_by(exc, stop_errors):
                 reason = f"{label} exceeded the time limit of {settings.task_time_limit:g} s at {speed:g} m/s"
             transact(settings, _store_and_fail, claim, task_id, finished, reason)
             log.warning("%s failed: %s", label, reason)
@@ -95,6 +95,18 @@ def _store(session, claim: Claim, task_id: str, finished: list[Finished], last: 
     if last:
         store.finish_block(session, claim, task_id)
     return True
+
+
+def _caused_by(exc: BaseException | None, errors: tuple[type[BaseException], ...]) -> bool:
+    """Whether ``exc`` or an exception in its chain is one of ``errors``: a soft time limit that strikes while a
+    numba kernel returns surfaces as a SystemError whose cause is Celery's SoftTimeLimitExceeded."""
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, errors):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _stopped(label: str) -> str:

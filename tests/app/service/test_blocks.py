@@ -89,6 +89,32 @@ def test_a_failed_solve_fails_the_job_with_the_reason_and_it_stays_failed(settin
     assert job_row(settings, job_id).status == "failed"
 
 
+class OutOfTime(Exception):
+    """Stands for Celery's SoftTimeLimitExceeded (raised by its signal handler)."""
+
+
+@pytest.mark.parametrize("numba_wrapped", [False, True])
+def test_a_block_out_of_time_fails_its_job_with_the_time_limit(settings, job, numba_wrapped):
+    """The soft limit can strike while a numba kernel returns: CPython then raises SystemError ("… returned a
+    result with an exception set") from the handler's exception. Both read as the time limit."""
+    job_id, block_id = job
+
+    def solve(model, speed):
+        if speed < 91.0:
+            return solver.solve_speed(model, speed)
+        if not numba_wrapped:
+            raise OutOfTime()
+        try:
+            raise OutOfTime()
+        except OutOfTime as limit:
+            raise SystemError("CPUDispatcher(<function f>) returned a result with an exception set") from limit
+
+    assert run_block(settings, block_id, "t1", solve=solve, stop_errors=(OutOfTime,)) == "failed"
+    failed = job_row(settings, job_id)
+    assert failed.status == "failed" and "exceeded the time limit of" in failed.error, failed.error
+    assert failed.error.endswith("at 91 m/s") and [i for i, _ in results(settings, job_id)] == [0]
+
+
 def test_a_block_checks_the_job_between_speeds(settings, job):
     job_id, block_id = job
 
