@@ -32,7 +32,8 @@ the free compressions δ⁰_h = δ0_h + x_v⁰[w_h] − N_h x_s⁰ − r_h, and 
 
     G_hj = N_h A_ss0⁻¹ N_jᵀ + A_vv⁻¹[w_h, w_j]
 
-(the first term from the tabulated rows, the second within a vehicle) the compressions solve
+(the first term from 4 × 4 blocks of the tabulated rows at the DOFs of each pair of wheels, read again only
+for the pairs of a wheel that has moved to another element; the second within a vehicle) the compressions solve
 δ + G R(δ) = δ⁰ — Newton on W unknowns, J = I + G diag(dR/dδ), until no force changes by more than
 1e-10 of the largest P_h; then x_s = x_s⁰ + Σ_j R_j A_ss0⁻¹N_jᵀ and x_v = x_v⁰ − Σ_j R_j A_vv⁻¹ e_w,j.
 """
@@ -322,26 +323,47 @@ def profile_rows(F: np.ndarray, reach: np.ndarray, dofs: np.ndarray, out: np.nda
         out[row, :] = y[:n]
 
 
+def paired_csr(X: sp.spmatrix, Y: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """X and Y on the union of their sparsity patterns, for :func:`paired_product`: (indptr, indices, X's
+    values, Y's values), zeros where one of them has none."""
+    pattern = (abs(X) + abs(Y)).tocsr()
+    pattern.sort_indices()
+    rows = np.repeat(np.arange(pattern.shape[0]), np.diff(pattern.indptr))
+    values = (np.asarray(Z.tocsr()[rows, pattern.indices]).ravel() for Z in (X, Y))
+    return (pattern.indptr.astype(np.int64), pattern.indices.astype(np.int64), *values)
+
+
 @njit(cache=True, nogil=True)
-def csr_product(indptr, indices, data, x, out) -> None:
-    """out = X x for X in CSR storage."""
+def paired_product(indptr, indices, x_data, y_data, hx, hy, out) -> None:
+    """out = X hx + Y hy for X, Y of :func:`paired_csr` (one pass over the pattern)."""
     for i in range(out.size):
         s = 0.0
         for p in range(indptr[i], indptr[i + 1]):
-            s += data[p] * x[indices[p]]
+            j = indices[p]
+            s += x_data[p] * hx[j] + y_data[p] * hy[j]
         out[i] = s
 
 
 @njit(cache=True)
-def _table_entry(Zfull, run_index, N_i, d_i, N_j, d_j):
-    """N_i A_ss0⁻¹ N_jᵀ from the tabulated rows (the rows at d_j, read at the columns d_i)."""
-    s = 0.0
+def _table_block(Zfull, run_index, d_i, d_j, out):
+    """out[p, q] = A_ss0⁻¹[d_i[p], d_j[q]] from the tabulated rows (the rows at d_j, read at the columns d_i;
+    zero at fixed DOFs)."""
+    out[:, :] = 0.0
     for q in range(4):
         if d_j[q] >= 0:
             row = Zfull[run_index[d_j[q]]]
             for p in range(4):
                 if d_i[p] >= 0:
-                    s += N_i[p] * N_j[q] * row[d_i[p]]
+                    out[p, q] = row[d_i[p]]
+
+
+@njit(cache=True)
+def _block_entry(N_i, N_j, B):
+    """N_i B N_jᵀ for a 4 × 4 block B of A_ss0⁻¹ (:func:`_table_block`)."""
+    s = 0.0
+    for q in range(4):
+        for p in range(4):
+            s += N_i[p] * N_j[q] * B[p, q]
     return s
 
 
@@ -358,7 +380,7 @@ def _block_product(blocks, x, out):
 
 
 @njit(cache=True, nogil=True)
-def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, M_csr, C_csr, cb, reach, Zfull, run_index,
+def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr, cb, reach, Zfull, run_index,
                  Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0,
                  keep, r_rec, U, V, A, R_rec):
     """The step loop with Hertz contact (module docstring): u, u̇, ü of the DOFs ``keep`` at every step into
@@ -381,6 +403,9 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, M_csr,
             hz[n_hz] = h
             n_hz += 1
     Gf = np.zeros((n_hz, n_hz))
+    blocks = np.zeros((n_hz, n_hz, 4, 4))  # A_ss0⁻¹ at the DOFs of wheels i, j: refreshed as a wheel changes element
+    block_element = np.full(n_hz, -2, dtype=np.int64)  # the element each wheel's blocks were read at
+    moved = np.zeros(n_hz, dtype=np.bool_)
     d_free, delta, R, kH = np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz)
     for i in range(n_hz):
         delta[i] = delta0[hz[i]]
@@ -392,9 +417,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, M_csr,
         x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
         wheel_shapes(x_lead, offset, l, n_el, shapes, element)
         history_vectors(c, u, v, a, hM, hC)
-        csr_product(M_csr[0], M_csr[1], M_csr[2], hM[:n_s], r_s)
-        csr_product(C_csr[0], C_csr[1], C_csr[2], hC[:n_s], f_s)
-        r_s += f_s
+        paired_product(MC_csr[0], MC_csr[1], MC_csr[2], MC_csr[3], hM[:n_s], hC[:n_s], r_s)
         for h in range(W):  # bare axle forces: P_h on the rail
             if wheelset[h] < 0 and element[h] >= 0:
                 _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], r_s)
@@ -414,14 +437,24 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, M_csr,
             d_free[i] = delta0[h] + u_eq[n_s + wheelset[h]] - r0
             if element[h] >= 0:
                 d_free[i] -= _dot_dofs(shapes[h, 0], running_dofs[element[h]], x_s)
-        for j in range(n_hz):  # j outer: wheel j's tabulated rows stay in cache
+        for i in range(n_hz):
+            moved[i] = element[hz[i]] != block_element[i]
+            block_element[i] = element[hz[i]]
+        for j in range(n_hz):  # the blocks of the wheels that moved to another element (A_ss0⁻¹ is symmetric)
+            if not moved[j] or element[hz[j]] < 0:
+                continue
+            for i in range(n_hz):
+                if element[hz[i]] >= 0 and (i >= j or not moved[i]):
+                    _table_block(Zfull, run_index, running_dofs[element[hz[i]]], running_dofs[element[hz[j]]],
+                                 blocks[i, j])
+                    blocks[j, i] = blocks[i, j].T
+        for j in range(n_hz):
             hj = hz[j]
             for i in range(n_hz):
                 h = hz[i]
                 g = 0.0
                 if element[h] >= 0 and element[hj] >= 0:
-                    g = _table_entry(Zfull, run_index, shapes[h, 0], running_dofs[element[h]], shapes[hj, 0],
-                                     running_dofs[element[hj]])
+                    g = _block_entry(shapes[h, 0], shapes[hj, 0], blocks[i, j])
                 b = wheel_block[h]
                 if wheel_block[hz[j]] == b:
                     g += Av_inv[b, wheelset[h] - nb * b, wheelset[hz[j]] - nb * b]
@@ -602,8 +635,7 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     Av_inv = vehicle_inverse(model, c0, c1)
     t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
     irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
-    M_csr, C_csr = ((X.indptr.astype(np.int64), X.indices.astype(np.int64), X.data) for X in (model.M_s.tocsr(),
-                                                                                         model.C_s.tocsr()))
+    MC_csr = model.cached("paired_mass_damping", lambda: paired_csr(model.M_s, model.C_s))
     u0, v0, a0 = initial_state(model, motion, irregularity, t0)
     keep = model.recorded_dofs()
     columns = np.full(model.n_dof, -1, dtype=np.int64)
@@ -615,7 +647,7 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
         irregularity(motion.position(t_rec)[:, None] + veh.offset[None, :])[0], (n_all + 1, veh.n_wheels)))
     G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
     failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
-                          model.n_structure, M_csr, C_csr, F, reach, Zfull, run_index, veh.blocks_M,
+                          model.n_structure, MC_csr, F, reach, Zfull, run_index, veh.blocks_M,
                           veh.blocks_C, Av_inv,
                           veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
                           TOLERANCE * veh.load.max(), u0, v0, a0, keep, r_rec, history.U, history.V, history.A,
