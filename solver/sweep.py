@@ -20,7 +20,6 @@ from contextlib import ExitStack
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
 
 from solver.case import Case, train_cases, uses_modal
 from solver.case.size import TimeGrid, static_positions, time_step_warning
@@ -193,6 +192,8 @@ def static_reference(model: Model) -> dict:
 
     Returns ``{"positions": n, "dx": Δx, "monitors": {name: {"displacement"|"moment": {"static_max", "static_min"}}}}``.
     """
+    import scipy.linalg  # here, not at import: the modal path needs no scipy
+
     dx, n_pos = static_positions(model.case)
     x_lead = np.arange(n_pos) * dx
     motion = Motion(1.0, 0.0)  # x_lead = t: the positions stand in for time

@@ -35,6 +35,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
+from ttbi.progress import ProgressBar
+
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 #: Modules of the ``service`` extra that ``ttbi api`` and ``ttbi worker`` import.
 SERVICE_MODULES = ("fastapi", "uvicorn", "pydantic_settings", "sqlalchemy", "celery", "redis")
@@ -159,8 +161,6 @@ def _positive_int(text: str) -> int:
 
 
 def run_sweep(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     import solver
 
     try:
@@ -173,12 +173,8 @@ def run_sweep(args: argparse.Namespace) -> int:
     if args.check_convergence:
         case = case.model_copy(update={"analysis": case.analysis.model_copy(update={"convergence_check": True})})
     print(f"sweep: {case_line(case)}", file=sys.stderr)
-    with tqdm(total=case.analysis.speeds.count, unit="speed", file=sys.stderr, desc="speeds") as bar:
-        def on_progress(done: int, total: int) -> None:
-            bar.total = total
-            bar.update(done - bar.n)
-
-        document = solver.run_sweep(case, workers=args.workers, on_progress=on_progress)
+    with ProgressBar("speeds", case.analysis.speeds.count) as bar:
+        document = solver.run_sweep(case, workers=args.workers, on_progress=bar.update)
     written = _write(out / "results.json", json.dumps(document, allow_nan=False, indent=1) + "\n")
     written = written and _write(out / "results.csv", solver.results_csv(document))
     if args.xlsx:

@@ -27,19 +27,21 @@ P_h, m_w, k_p, c_p, L_t and the bogie DOFs they hang from).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
 
 from solver.case import BridgeMonitor, Case, RailMonitor, VehicleMonitor, element_count
 from solver.case.schema import RailBed
 from solver.case.size import BETA_L_MAX, continuation, passage_length, rail_beta, running_element_length
 from solver.model.elements import beam_stiffness, consistent_mass, hermite
 from solver.model.irregularity import Irregularity, build_irregularity, smooth
-from solver.model.modes import natural_frequencies, rayleigh_coefficients
+from solver.model.modes import DENSE_EIGEN_LIMIT, natural_frequencies, rayleigh_coefficients
 from solver.model.trains import train_layout
 from solver.model.vehicles import VehicleSet, build_vehicles
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 #: Number of natural frequencies reported per bridge.
 REPORTED_MODES = 8
@@ -78,9 +80,6 @@ class Model:
     l: float  # deck element length [m]
     n_structure: int
     n_vehicle: int
-    K_s: sp.csr_matrix
-    C_s: sp.csr_matrix
-    M_s: sp.csr_matrix
     elements: list[BeamElement]
     running_dofs: np.ndarray  # (n_running_elements, 4) structure DOFs of the running surface, −1 fixed
     running_length: float  # m
@@ -108,6 +107,22 @@ class Model:
     def running_offset(self) -> np.ndarray:
         """The wheels' offsets measured in the running surface's own x (from its first node) [m]."""
         return self.vehicles.offset - self.running_start
+
+    @property
+    def K_s(self) -> sp.csr_matrix:
+        """Stiffness of the structure (rail, bed, decks) [N/m], assembled on first use (the modal path never
+        uses it)."""
+        return self.cached("K_s", lambda: _assemble(self.elements, self.n_structure, "K"))
+
+    @property
+    def C_s(self) -> sp.csr_matrix:
+        """Damping of the structure [N s/m] (eq. 20 and the bed), assembled on first use."""
+        return self.cached("C_s", lambda: _assemble(self.elements, self.n_structure, "C"))
+
+    @property
+    def M_s(self) -> sp.csr_matrix:
+        """Mass of the structure [kg], assembled on first use."""
+        return self.cached("M_s", lambda: _assemble(self.elements, self.n_structure, "M"))
 
     @property
     def n_dof(self) -> int:
@@ -255,13 +270,12 @@ def build_model(case: Case) -> Model:
             ))
         warnings += _rail_mesh_warnings(case, l_r)
 
-    K_s, C_s, M_s = (_assemble(elements, n_s, attr) for attr in ("K", "C", "M"))
     running = sorted((el for el in elements if el.running >= 0), key=lambda el: el.running)
     running_dofs = np.array([el.own for el in running], dtype=np.int64).reshape(-1, 4)
     vehicles = build_vehicles(case)
     model = Model(
         case=case, l=l, n_structure=n_s, n_vehicle=vehicles.n_dof,
-        K_s=K_s, C_s=C_s, M_s=M_s, elements=elements,
+        elements=elements,
         running_dofs=running_dofs, running_length=len(running) * (l_r if track else l),
         vehicles=vehicles, modes=modes, monitors=[],
         passage_length=passage_length(case), warnings=warnings,
@@ -330,8 +344,9 @@ def _support_nodes(bridge, l: float) -> set[int]:
     return nodes
 
 
-def _assemble(elements: list[BeamElement], n: int, kind: str) -> sp.csr_matrix:
-    """Global matrix (``kind`` K, C or M) from the element rows, fixed DOFs dropped."""
+def _triplets(elements: list[BeamElement], kind: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(rows, columns, values) of the global matrix ``kind`` (K, C or M) from the element rows, fixed DOFs
+    dropped (repeated entries add up)."""
     rows, cols, vals = [], [], []
     for el in elements:
         blocks: list[tuple[Any, Any]] = [(el.own, getattr(el, f"{kind}_own"))]
@@ -344,17 +359,32 @@ def _assemble(elements: list[BeamElement], n: int, kind: str) -> sp.csr_matrix:
             rows.append(r[keep])
             cols.append(c[keep])
             vals.append(block[keep])
-    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+
+
+def _assemble(elements: list[BeamElement], n: int, kind: str) -> sp.csr_matrix:
+    """The global matrix ``kind`` (K, C or M), sparse."""
+    import scipy.sparse as sp  # here, not at import: the modal path needs no sparse matrices
+
+    rows, cols, vals = _triplets(elements, kind)
+    return sp.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
 
 
 def _bare_frequencies(el_dofs: list[np.ndarray], Ke: np.ndarray, Me: np.ndarray, count: int) -> np.ndarray:
-    """ω (rad/s) of the beam made of ``el_dofs`` alone, with element stiffness ``Ke`` and mass ``Me``."""
+    """ω (rad/s) of the beam made of ``el_dofs`` alone, with element stiffness ``Ke`` and mass ``Me``
+    (dense matrices up to DENSE_EIGEN_LIMIT DOFs)."""
     used = np.unique(np.concatenate(el_dofs))
     used = used[used >= 0]
     local = {g: i for i, g in enumerate(used)}
     bare = [BeamElement(np.array([local.get(g, -1) for g in d]), None, Ke, Ke, Me, None, None, -1, -1) for d in el_dofs]
     n = len(used)
-    return natural_frequencies(_assemble(bare, n, "K"), _assemble(bare, n, "M"), count)
+    if n > DENSE_EIGEN_LIMIT:
+        return natural_frequencies(_assemble(bare, n, "K"), _assemble(bare, n, "M"), count)
+    K, M = np.zeros((n, n)), np.zeros((n, n))
+    for X, kind in ((K, "K"), (M, "M")):
+        rows, cols, vals = _triplets(bare, kind)
+        np.add.at(X, (rows, cols), vals)
+    return natural_frequencies(K, M, count)
 
 
 def _monitor_points(model: Model, index, before: int, n_sub: int, bridge_first_el) -> list[MonitorPoint]:

@@ -7,25 +7,29 @@ beam (its own stiffness K₁ and mass M, without the rail bed).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import scipy.linalg
-import scipy.sparse as sp
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 #: Up to this many DOFs the dense eigen-solver is used (a few tens of ms).
 DENSE_EIGEN_LIMIT = 800
 
 
-def natural_frequencies(K: sp.spmatrix, M: sp.spmatrix, count: int) -> np.ndarray:
+def natural_frequencies(K: np.ndarray | sp.spmatrix, M: np.ndarray | sp.spmatrix, count: int) -> np.ndarray:
     """The lowest ``count`` natural circular frequencies ω (rad/s) of K φ = ω² M φ.
 
-    Shift-invert about σ = −1 s⁻² (so a free-free beam with rigid-body modes
-    factorises too); rigid-body modes come out as ω = 0.
+    Dense matrices (at most :data:`DENSE_EIGEN_LIMIT` DOFs): LAPACK's dense solver.  Sparse ones: shift-invert
+    about σ = −1 s⁻² (so a free-free beam with rigid-body modes factorises too), or the dense solution where
+    that does not converge.  Rigid-body modes come out as ω ≈ 0.
     """
     n = K.shape[0]
     count = min(count, n)
     w2 = None
-    if n > DENSE_EIGEN_LIMIT and count < n - 1:
-        from scipy.sparse.linalg import ArpackNoConvergence, eigsh  # here, not at import: only long bridges
+    if not isinstance(K, np.ndarray) and not isinstance(M, np.ndarray) and count < n - 1:
+        from scipy.sparse.linalg import ArpackNoConvergence, eigsh  # here, not at import: only long beams
 
         try:
             w2 = eigsh(K.tocsc(), k=count, M=M.tocsc(), sigma=-1.0, which="LM", v0=np.ones(n),
@@ -33,9 +37,20 @@ def natural_frequencies(K: sp.spmatrix, M: sp.spmatrix, count: int) -> np.ndarra
         except ArpackNoConvergence:  # tightly clustered spectrum (a long rail on its bed)
             w2 = None
     if w2 is None:
-        w2 = scipy.linalg.eigh(K.toarray(), M.toarray(), eigvals_only=True, subset_by_index=[0, count - 1])
+        w2 = _dense_eigenvalues(_dense(K), _dense(M), count)
     w2 = np.sort(np.real(w2))
     return np.sqrt(np.clip(w2, 0.0, None))
+
+
+def _dense(X: np.ndarray | sp.spmatrix) -> np.ndarray:
+    return X if isinstance(X, np.ndarray) else X.toarray()
+
+
+def _dense_eigenvalues(K: np.ndarray, M: np.ndarray, count: int) -> np.ndarray:
+    """The lowest ``count`` ω² of K φ = ω² M φ (LAPACK's symmetric-definite solver)."""
+    import scipy.linalg  # here, not at import: ``ttbi validate`` needs no scipy
+
+    return scipy.linalg.eigh(K, M, eigvals_only=True, subset_by_index=[0, count - 1])
 
 
 def rayleigh_coefficients(zeta: float, omegas: np.ndarray) -> tuple[float, float]:

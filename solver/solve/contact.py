@@ -19,14 +19,17 @@ quasi-static state moving with the train.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from numba import njit
 
 from solver.model import Model
 from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 #: Newton iterations stop when no contact force changes by more than TOLERANCE × the largest P_h.
 TOLERANCE = 1e-10
@@ -48,6 +51,8 @@ def hertz_stiffness(delta: float, G: float) -> float:
 def _static_structure(model: Model, x_lead: float, irregularity: Irregularity) -> tuple[np.ndarray, np.ndarray]:
     """Static deflection of the structure under every wheel's P_h with the leading axle at ``x_lead``, and
     the wheelsets' positions y_w = N q + r (one per wheel)."""
+    import scipy.sparse.linalg as spla  # here, not at import: the modal path needs no scipy
+
     veh = model.vehicles
     W = veh.n_wheels
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
@@ -119,6 +124,8 @@ def initial_state(model: Model, motion: Motion, irregularity: Irregularity = smo
 def contact_rows(model: Model, shapes: np.ndarray, element: np.ndarray) -> sp.csr_matrix:
     """(W, n_dof) rows s_h with δ_h = δ0_h + s_h·u − r_h: +1 at the wheelset, −N_h on the rail under it
     (zero rows for bare axle forces)."""
+    import scipy.sparse as sp  # here, not at import: the modal path needs no scipy
+
     veh = model.vehicles
     rows, cols, vals = [], [], []
     for h in np.flatnonzero(veh.wheelset >= 0):

@@ -18,9 +18,9 @@ k_h = dR_h/dδ_h, until no force changes by more than 1e-10 of the largest P_h.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from solver.model import Model
 from solver.model.irregularity import Irregularity, smooth
@@ -29,9 +29,14 @@ from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, contact_rows, hertz_
 from solver.solve.integrators import StepRule, advance
 from solver.solve.states import StateHistory
 
+if TYPE_CHECKING:
+    import scipy.sparse as sp
+
 
 def assemble_system(model: Model, x_lead: float, speed: float, accel: float, irregularity: Irregularity = smooth):
     """(M, C, K, F) of eq. (1) with the leading axle at ``x_lead`` [m], speed [m/s], acceleration [m/s²]."""
+    import scipy.sparse as sp  # here, not at import: the modal path needs no scipy
+
     M, C, K = _constant_blocks(model)
     veh = model.vehicles
     W = veh.n_wheels
@@ -80,6 +85,8 @@ def assemble_system(model: Model, x_lead: float, speed: float, accel: float, irr
 
 def _constant_blocks(model: Model):
     """The constant parts of M, C, K of eq. (1): structure and vehicle blocks on the diagonal."""
+    import scipy.sparse as sp  # here, not at import: the modal path needs no scipy
+
     veh = model.vehicles
 
     def blocks():
@@ -91,6 +98,8 @@ def _constant_blocks(model: Model):
 
 def initial_acceleration(model: Model, motion: Motion, irregularity: Irregularity = smooth) -> np.ndarray:
     """ü(0) from M(0) ü = F(0), the system at rest (u = u̇ = 0) with the leading axle at x = 0."""
+    import scipy.sparse.linalg as spla  # here, not at import: the modal path needs no scipy
+
     M, _, _, F = assemble_system(model, 0.0, motion.v0, motion.a, irregularity)
     if not np.any(F):
         return np.zeros(model.n_dof)
@@ -101,6 +110,8 @@ def march_direct(model: Model, motion: Motion, rule: StepRule, n_steps: int,
                   irregularity: Irregularity = smooth, pre_steps: int = 0) -> StateHistory:
     """Integrate eq. (1) over ``n_steps`` steps of ``rule.dt``, assembling and solving it at every step (after
     ``pre_steps`` steps of pre-roll, which the history leaves out)."""
+    import scipy.sparse.linalg as spla  # here, not at import: the modal path needs no scipy
+
     if model.case.hertz:
         return _march_direct_hertz(model, motion, rule, n_steps, irregularity, pre_steps)
     c = rule.coefficients
@@ -132,6 +143,8 @@ def rigid_start(model: Model, motion: Motion, irregularity: Irregularity, t0: fl
 def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: int,
                         irregularity: Irregularity, pre_steps: int) -> StateHistory:
     """:func:`march_direct` with Hertz contact (module docstring): Newton on the whole system every step."""
+    import scipy.sparse.linalg as spla  # here, not at import: the modal path needs no scipy
+
     c = rule.coefficients
     c0, c1, c2, c3, c4, c5 = c[4:]
     M, C, K = _constant_blocks(model)
@@ -178,6 +191,8 @@ def _march_direct_hertz(model: Model, motion: Motion, rule: StepRule, n_steps: i
 
 def _contact_stiffness(S: sp.csr_matrix, k_h: np.ndarray) -> sp.csc_matrix:
     """Σ_h k_h s_h s_hᵀ (the tangent of the contact forces; each s_h has at most five entries)."""
+    import scipy.sparse as sp  # here, not at import: the modal path needs no scipy
+
     rows, cols, vals = [], [], []
     for h in np.flatnonzero(k_h):
         span = slice(S.indptr[h], S.indptr[h + 1])

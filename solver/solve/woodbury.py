@@ -40,9 +40,9 @@ for the pairs of a wheel that has moved to another element; the second within a 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import scipy.linalg
-import scipy.sparse as sp
 from numba import njit
 
 from solver.model import Model
@@ -52,6 +52,9 @@ from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, hertz_force, hertz_s
 from solver.solve.direct import rigid_start
 from solver.solve.integrators import StepRule, advance, history_vectors
 from solver.solve.states import StateHistory
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 
 def banded_upper(A: sp.spmatrix) -> tuple[np.ndarray, int]:
@@ -69,6 +72,8 @@ def banded_factor(A: sp.spmatrix) -> tuple[np.ndarray, int, np.ndarray]:
     """Cholesky factor U (A = UᵀU) of a symmetric positive definite banded matrix, stored by rows for
     :func:`banded_solve`: ``F[i, k] = U[i, i + k]`` (k = 0..u) with the reciprocal pivot ``F[i, 0] = 1/U[i, i]``.
     Returns (F, u, cb) with ``cb`` LAPACK's upper banded layout ``cb[u + i − j, j] = U[i, j]``."""
+    import scipy.linalg  # here, not at import: the modal path needs no scipy
+
     ab, u = banded_upper(A)
     cb = scipy.linalg.cholesky_banded(ab, lower=False)
     n = cb.shape[1]
@@ -568,6 +573,8 @@ class SpeedFactors:
 def _inverse_rows(cb: np.ndarray, dofs: np.ndarray, block: int = 256) -> np.ndarray:
     """Rows ``dofs`` of A⁻¹ (len(dofs) × n, row-major) from A's banded Cholesky factor ``cb`` (LAPACK
     layout), solving ``block`` columns at a time; A is symmetric, so rows are columns."""
+    import scipy.linalg  # here, not at import: the modal path needs no scipy
+
     n = cb.shape[1]
     Z = np.empty((dofs.size, n))
     for start in range(0, dofs.size, block):
