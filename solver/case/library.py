@@ -16,6 +16,8 @@ that the last axle is at 2c + (N + 2) D (HSLM-A1: 37.525 + 20 · 18 = 397.525 m)
 
 from __future__ import annotations
 
+from functools import cache
+
 #: EN 1991-2 Table 6.3: HSLM-A name → (N coaches, coach length D [m], bogie axle spacing d [m], point force P [N]).
 HSLM_A: dict[str, tuple[int, float, float, float]] = {
     "HSLM-A1": (18, 18.0, 2.0, 170e3),
@@ -49,6 +51,7 @@ LOU2007_N_VEHICLES, LOU2007_LD = 5, 6.0
 LIBRARY = tuple(HSLM_A) + ("lou2007-table1",)
 
 
+@cache  # every size rule asks for the train's consist: an envelope asks thousands of times
 def hslm_a_axles(N: int, D: float, d: float) -> tuple[float, ...]:
     """Axle positions from the head [m] of an HSLM-A train with N coaches of length D, bogie axle spacing d.
 
