@@ -164,19 +164,30 @@ def _scatter_dofs(value, row, dofs, x):
 
 
 @njit(cache=True, fastmath=True)
-def _influence_rows(Zfull, run_index, dofs, N, out):
-    """out = A_ss0⁻¹ Nᵀ for a wheel on DOFs ``dofs`` with shape row N (uses the symmetry of A_ss0)."""
-    out[:] = 0.0
+def _influence_rows(table, dofs, N, out, window):
+    """out = A_ss0⁻¹ Nᵀ for a wheel on DOFs ``dofs`` with shape row N (uses the symmetry of A_ss0), over the
+    columns ``window`` = [lo, hi) where the table keeps its rows (zero elsewhere; the previous window is
+    cleared first)."""
+    data, start, lo, length, run_index = table
+    out[window[0]:window[1]] = 0.0
+    w_lo, w_hi = out.size, 0
     for q in range(4):
         if dofs[q] >= 0:
-            row = Zfull[run_index[dofs[q]]]
+            r = run_index[dofs[q]]
+            w_lo, w_hi = min(w_lo, lo[r]), max(w_hi, lo[r] + length[r])
+    window[0], window[1] = w_lo, max(w_lo, w_hi)
+    for q in range(4):
+        if dofs[q] >= 0:
+            r = run_index[dofs[q]]
             w = N[q]
-            for i in range(out.size):
-                out[i] += w * row[i]
+            row = data[start[r]:start[r] + length[r]]
+            target = out[lo[r]:lo[r] + length[r]]
+            for k in range(row.size):
+                target[k] += w * row[k]
 
 
 @njit(cache=True, nogil=True)
-def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, Zfull, run_index,
+def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, bw, table,
            Mv, Cv, Av_inv, wheel_block, load, m_w, k_p, c_p, bogie_y, bogie_th, arm,
            Binv, D, irr, has_irr, u0, v0s, a0, U, V, A):
     """The step loop (module docstring): u, u̇, ü of every step into U, V, A (rows 0..n_steps)."""
@@ -191,6 +202,7 @@ def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, 
     g, e = np.zeros((W, 4)), np.zeros((W, 4))
     on = np.zeros(W, dtype=np.int64)
     ZN = np.zeros((W, n_s))
+    window = np.zeros((W, 2), dtype=np.int64)  # the columns where each row of ZN may be non-zero
     c0, c1 = c[4], c[5]
     U[0], V[0], A[0] = u, v, a
     for k in range(n_steps):
@@ -242,7 +254,7 @@ def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, 
             x_s = u_eq[:n_s]
             for i in range(n_on):
                 h = on[i]
-                _influence_rows(Zfull, run_index, running_dofs[element[h]], shapes[h, 0], ZN[i])
+                _influence_rows(table, running_dofs[element[h]], shapes[h, 0], ZN[i], window[i])
             cap = np.eye(n_on)
             T = np.zeros((n_on, n_on))
             z = np.zeros(n_on)
@@ -264,7 +276,9 @@ def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, 
                             cap[i, j] -= dim * T[m, j]
             dense_solve(cap, z)
             for i in range(n_on):
-                x_s -= z[i] * ZN[i]
+                row, w_lo = ZN[i], window[i, 0]
+                for col in range(w_lo, window[i, 1]):
+                    x_s[col] -= z[i] * row[col]
             u_eq[n_s:] = w_v  # x_v = A_vv⁻¹ r_v + Σ_h A_vv⁻¹ b_h (e_h·x_s)
             for i in range(n_on):
                 h = on[i]
@@ -315,17 +329,80 @@ def profile_solve(F: np.ndarray, reach: np.ndarray, b: np.ndarray, x: np.ndarray
     x[:] = y[:n]
 
 
+#: A row of A_ss0⁻¹ is kept out to where its entries have fallen below ROW_CUTOFF of its largest (and at least
+#: over the columns other wheels can be on): the rest is below rounding, and cutting it changes no result.
+ROW_CUTOFF = 1e-17
+
+
+def table_reach(model: Model) -> int:
+    """How far apart [DOF numbers] two structure DOFs under wheels of the train can be at one instant: the
+    columns every row of the table must keep (:func:`inverse_rows`)."""
+    offsets = model.running_offset
+    span = int(np.ceil((offsets.max() - offsets.min()) / model.l_run)) + 1 if offsets.size else 0
+    d = model.running_dofs
+    valid = d >= 0
+    highest = np.where(valid, d, -1).max(axis=1)
+    lowest = np.where(valid, d, np.iinfo(np.int64).max).min(axis=1)
+    ahead = np.array([highest[e:e + span + 1].max() for e in range(d.shape[0])])
+    return int(max(np.max(ahead - lowest), 0))
+
+
+def inverse_rows(F: np.ndarray, reach: np.ndarray, dofs: np.ndarray, half: int) -> tuple:
+    """Rows ``dofs`` of A⁻¹ (A symmetric: rows are columns), each over a window of columns: at least
+    [d − half, d + half], and on while the entries exceed :data:`ROW_CUTOFF` of the row's largest.  A table
+    ``(data, start, lo, length, run_index)``: row r holds A⁻¹[dofs[r], lo[r] + k] at data[start[r] + k],
+    k < length[r]; run_index maps a structure DOF to its row (−1: none).  Memory and time grow with the
+    window, not with the model, where A⁻¹ decays along the structure (long bridges)."""
+    data, start, lo, length = _inverse_rows(F, reach, dofs, half)
+    run_index = np.full(F.shape[0], -1, dtype=np.int64)
+    run_index[dofs] = np.arange(dofs.size)
+    return data, start, lo, length, run_index
+
+
 @njit(cache=True, nogil=True)
-def profile_rows(F: np.ndarray, reach: np.ndarray, dofs: np.ndarray, out: np.ndarray) -> None:
-    """Rows ``dofs`` of A⁻¹ into ``out`` (A symmetric: rows are columns) by :func:`profile_solve` of unit
-    vectors, each forward pass starting at its unit entry (the entries before it stay zero)."""
+def _inverse_rows(F, reach, dofs, half):
+    """:func:`inverse_rows` by profile solves of unit vectors, each forward pass from its unit entry and
+    stopped (like the backward pass) where the entries have stayed below the cut-off for a band's length."""
     n, u = F.shape[0], F.shape[1] - 1
     y = np.zeros(n + u)
-    for row in range(dofs.size):
-        y[:] = 0.0
-        y[dofs[row]] = 1.0
-        _profile_sweeps(F, reach, y, dofs[row])
-        out[row, :] = y[:n]
+    start, lo, length = np.zeros(dofs.size, np.int64), np.zeros(dofs.size, np.int64), np.zeros(dofs.size, np.int64)
+    data = np.empty(max(1, dofs.size * min(n, 2 * half + 8 * u + 1)))
+    used = 0
+    for r in range(dofs.size):
+        d = dofs[r]
+        y[d] = 1.0
+        quiet, peak, end = 0, 0.0, n
+        for i in range(d, n):  # Uᵀ y = e_d
+            yi = y[i] * F[i, 0]
+            y[i] = yi
+            for k in range(1, reach[i] + 1):
+                y[i + k] -= F[i, k] * yi
+            peak = max(peak, abs(yi))
+            quiet = quiet + 1 if abs(yi) <= ROW_CUTOFF * peak else 0
+            if quiet > u and i >= d + half:
+                end = i + 1
+                break
+        y[end:end + u] = 0.0
+        quiet, peak, first = 0, 0.0, 0
+        for i in range(end - 1, -1, -1):  # U x = y
+            s = y[i]
+            for k in range(1, reach[i] + 1):
+                s -= F[i, k] * y[i + k]
+            y[i] = s * F[i, 0]
+            peak = max(peak, abs(y[i]))
+            quiet = quiet + 1 if abs(y[i]) <= ROW_CUTOFF * peak else 0
+            if quiet > u and i <= d - half:
+                first = i
+                break
+        if used + end - first > data.size:
+            grown = np.empty(max(2 * data.size, used + end - first))
+            grown[:used] = data[:used]
+            data = grown
+        start[r], lo[r], length[r] = used, first, end - first
+        data[used:used + end - first] = y[first:end]
+        used += end - first
+        y[first:end + u] = 0.0
+    return data[:used].copy(), start, lo, length
 
 
 def paired_csr(X: sp.spmatrix, Y: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -350,16 +427,24 @@ def paired_product(indptr, indices, x_data, y_data, hx, hy, out) -> None:
 
 
 @njit(cache=True)
-def _table_block(Zfull, run_index, d_i, d_j, out):
-    """out[p, q] = A_ss0⁻¹[d_i[p], d_j[q]] from the tabulated rows (the rows at d_j, read at the columns d_i;
-    zero at fixed DOFs)."""
+def _table_entry(table, row_dof, col):
+    """A_ss0⁻¹[row_dof, col] from the table of :func:`inverse_rows` (zero outside the row's window)."""
+    data, start, lo, length, run_index = table
+    r = run_index[row_dof]
+    k = col - lo[r]
+    return data[start[r] + k] if 0 <= k < length[r] else 0.0
+
+
+@njit(cache=True)
+def _table_block(table, d_i, d_j, out):
+    """out[p, q] = A_ss0⁻¹[d_i[p], d_j[q]] from the table (the rows at d_j, read at the columns d_i; zero at
+    fixed DOFs)."""
     out[:, :] = 0.0
     for q in range(4):
         if d_j[q] >= 0:
-            row = Zfull[run_index[d_j[q]]]
             for p in range(4):
                 if d_i[p] >= 0:
-                    out[p, q] = row[d_i[p]]
+                    out[p, q] = _table_entry(table, d_j[q], d_i[p])
 
 
 @njit(cache=True)
@@ -385,7 +470,7 @@ def _block_product(blocks, x, out):
 
 
 @njit(cache=True, nogil=True)
-def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr, cb, reach, Zfull, run_index,
+def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr, cb, reach, table,
                  Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0,
                  keep, r_rec, U, V, A, R_rec):
     """The step loop with Hertz contact (module docstring): u, u̇, ü of the DOFs ``keep`` at every step into
@@ -450,8 +535,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
                 continue
             for i in range(n_hz):
                 if element[hz[i]] >= 0 and (i >= j or not moved[i]):
-                    _table_block(Zfull, run_index, running_dofs[element[hz[i]]], running_dofs[element[hz[j]]],
-                                 blocks[i, j])
+                    _table_block(table, running_dofs[element[hz[i]]], running_dofs[element[hz[j]]], blocks[i, j])
                     blocks[j, i] = blocks[i, j].T
         for j in range(n_hz):
             hj = hz[j]
@@ -524,13 +608,13 @@ def _record(u, v, a, keep, t, v0, accel, offset, l, running_dofs, n_s, wheelset,
         R[h] = hertz_force(d, G[h])
 
 
-def running_rows(model: Model) -> tuple[np.ndarray, np.ndarray]:
-    """The structure DOFs of the running surface (the rows of A_ss0⁻¹ the kernels tabulate) and, per structure
-    DOF, its row in that table (−1 where it has none)."""
+def running_table(model: Model, F: np.ndarray) -> tuple:
+    """The table of :func:`inverse_rows` at the structure DOFs of the running surface (an empty one where no
+    wheel has DOFs of its own to couple: bare axle forces need none), from A_ss0's row-stored factor ``F``."""
     running = np.unique(model.running_dofs[model.running_dofs >= 0])
-    run_index = np.full(model.n_structure, -1, dtype=np.int64)
-    run_index[running] = np.arange(running.size)
-    return running, run_index
+    if not np.any(model.vehicles.wheelset >= 0) and model.vehicles.n_dof == 0:
+        running = running[:0]
+    return inverse_rows(F, profile_reach(F), running, table_reach(model))
 
 
 def vehicle_inverse(model: Model, c0: float, c1: float) -> np.ndarray:
@@ -541,17 +625,17 @@ def vehicle_inverse(model: Model, c0: float, c1: float) -> np.ndarray:
 
 class SpeedFactors:
     """What the kernel needs that depends on Δt (one per speed): the banded factor of A_ss0, the rows
-    of A_ss0⁻¹ at the running DOFs, and the condensed vehicle terms A_vv⁻¹, A_vv⁻¹ b_h and D_hk."""
+    of A_ss0⁻¹ at the running DOFs (:func:`running_table`), and the condensed vehicle terms A_vv⁻¹, A_vv⁻¹ b_h
+    and D_hk."""
 
     def __init__(self, model: Model, rule: StepRule):
         c = rule.coefficients
         c0, c1 = c[4], c[5]
         A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
-        self.cholesky, self.bandwidth, lapack_factor = banded_factor(A_ss0)
-        running, self.run_index = running_rows(model)
+        self.cholesky, self.bandwidth, _ = banded_factor(A_ss0)
+        self.table = running_table(model, self.cholesky)
         veh = model.vehicles
         has_veh = veh.n_dof > 0
-        self.Zfull = _inverse_rows(lapack_factor, running) if has_veh else np.zeros((1, model.n_structure))
         self.Mv, self.Cv = veh.blocks_M, veh.blocks_C
         self.Av_inv = vehicle_inverse(model, c0, c1)
         W = veh.n_wheels
@@ -568,21 +652,6 @@ class SpeedFactors:
                 j = self.wheel_block[h]
                 self.Binv[h] = Binv[6 * j:6 * j + 6, h]
             self.D = (veh.k_p + c1 * veh.c_p)[:, None] * (B.T @ Binv)
-
-
-def _inverse_rows(cb: np.ndarray, dofs: np.ndarray, block: int = 256) -> np.ndarray:
-    """Rows ``dofs`` of A⁻¹ (len(dofs) × n, row-major) from A's banded Cholesky factor ``cb`` (LAPACK
-    layout), solving ``block`` columns at a time; A is symmetric, so rows are columns."""
-    import scipy.linalg  # here, not at import: the modal path needs no scipy
-
-    n = cb.shape[1]
-    Z = np.empty((dofs.size, n))
-    for start in range(0, dofs.size, block):
-        cols = dofs[start:start + block]
-        E = np.zeros((n, cols.size))
-        E[cols, np.arange(cols.size)] = 1.0
-        Z[start:start + cols.size] = scipy.linalg.cho_solve_banded((cb, False), E).T
-    return Z
 
 
 def full_band(X: sp.spmatrix, u: int) -> np.ndarray:
@@ -608,7 +677,7 @@ def march_woodbury(model: Model, motion: Motion, rule: StepRule, n_steps: int,
                           lambda: (full_band(model.M_s, f.bandwidth), full_band(model.C_s, f.bandwidth)))
     u0, v0, a0 = rigid_start(model, motion, irregularity, t0)
     _march(rule.coefficients, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
-           model.n_structure, MB, CB, f.cholesky, f.bandwidth, f.Zfull, f.run_index,
+           model.n_structure, MB, CB, f.cholesky, f.bandwidth, f.table,
            f.Mv, f.Cv, f.Av_inv, f.wheel_block, veh.load, veh.m_w, veh.k_p, veh.c_p, veh.bogie_y, veh.bogie_theta,
            veh.arm, f.Binv, f.D, irr, has_irr, u0, v0, a0, history.U, history.V, history.A)
     return history.after(pre_steps)
@@ -633,12 +702,8 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     veh = model.vehicles
     A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
     F, _, _ = banded_factor(A_ss0)
-    running, run_index = running_rows(model)
-    has_sets = bool(np.any(veh.wheelset >= 0))
     reach = profile_reach(F)
-    Zfull = np.zeros((running.size if has_sets else 1, model.n_structure))
-    if has_sets:
-        profile_rows(F, reach, running, Zfull)
+    table = running_table(model, F)
     Av_inv = vehicle_inverse(model, c0, c1)
     t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
     irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
@@ -654,7 +719,7 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
         irregularity(motion.position(t_rec)[:, None] + veh.offset[None, :])[0], (n_all + 1, veh.n_wheels)))
     G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
     failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
-                          model.n_structure, MC_csr, F, reach, Zfull, run_index, veh.blocks_M,
+                          model.n_structure, MC_csr, F, reach, table, veh.blocks_M,
                           veh.blocks_C, Av_inv,
                           veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
                           TOLERANCE * veh.load.max(), u0, v0, a0, keep, r_rec, history.U, history.V, history.A,
