@@ -18,7 +18,8 @@ Rules used (docs/theory.md, "Entry and exit", "Rail mesh", "Time step"):
   train position, Δx = l/10 apart (:func:`static_positions`), a few copies of each (``STATIC_COPIES``);
 * memory of one speed: the state history u, u̇, ü at every step (3 (N + 1) doubles per DOF kept: every DOF,
   or with Hertz contact the vehicles' and those the monitors read, :func:`_monitor_dofs`) and the Woodbury
-  table, rows of A_ss0⁻¹ at the running-surface DOFs (n_run × n_s doubles).
+  table, rows of A_ss0⁻¹ at the running-surface DOFs, each over a window of columns: the train's reach on
+  either side and as far again for the row's decay (n_run × min(n_s, 4 × reach) doubles, :func:`table_width`).
 """
 
 from __future__ import annotations
@@ -259,6 +260,15 @@ def _monitor_dofs(case: Case) -> int:
     return count * (1 + 2 * (4 + 2 * n_sub + 2))
 
 
+def table_width(case: Case, n_structure: int) -> int:
+    """Columns a row of the A_ss0⁻¹ table keeps at most: the DOFs a train length spans where they are densest
+    (the rail over a deck), on either side of the row's DOF and as far again for the row's decay."""
+    l, l_r = case.mesh.element_length, rail_element_length(case)
+    density = 2 / l + (2 / l_r if case.track else 0.0)  # DOF per metre
+    reach = math.ceil(case.consist().length * density) + 8
+    return min(n_structure, 4 * reach + 1)
+
+
 def size_of_case(case: Case, speeds: list[float]) -> CaseSize:
     """:class:`CaseSize` of a one-train case at ``speeds`` [m/s] (an upper bound: supports fix a few DOF)."""
     l, l_r = case.mesh.element_length, rail_element_length(case)
@@ -271,7 +281,7 @@ def size_of_case(case: Case, speeds: list[float]) -> CaseSize:
     n_running = 2 * (rail_nodes or bridge_nodes)
     n_dof = n_structure + (VEHICLE_DOF + WHEELS_PER_VEHICLE * case.hertz) * len(with_dof)
     steps = [time_grid(case, v).n_total + time_grid(case, v).n_pre for v in speeds]
-    table = n_running * n_structure if with_dof else 0
+    table = n_running * table_width(case, n_structure) if with_dof else 0
     kept = n_dof if not case.hertz else min(n_dof, n_dof - n_structure + _monitor_dofs(case))
     memory = [DOUBLE * (3.0 * (n + 1) * kept + table) for n in steps]
     static = DOUBLE * STATIC_COPIES * n_structure * static_positions(case)[1]
