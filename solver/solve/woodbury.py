@@ -163,12 +163,18 @@ def _scatter_dofs(value, row, dofs, x):
             x[dofs[k]] += value * row[k]
 
 
+@njit(cache=True)
+def _axpy(a, x, y):
+    """y += a x."""
+    for k in range(x.size):
+        y[k] += a * x[k]
+
+
 @njit(cache=True, fastmath=True)
-def _influence_rows(table, dofs, N, out, window):
+def _influence_rows(data, start, lo, length, run_index, dofs, N, out, window):
     """out = A_ss0⁻¹ Nᵀ for a wheel on DOFs ``dofs`` with shape row N (uses the symmetry of A_ss0), over the
-    columns ``window`` = [lo, hi) where the table keeps its rows (zero elsewhere; the previous window is
-    cleared first)."""
-    data, start, lo, length, run_index = table
+    columns ``window`` = [lo, hi) where the table (:func:`inverse_rows`, its arrays) keeps its rows (zero
+    elsewhere; the previous window is cleared first)."""
     out[window[0]:window[1]] = 0.0
     w_lo, w_hi = out.size, 0
     for q in range(4):
@@ -179,11 +185,9 @@ def _influence_rows(table, dofs, N, out, window):
     for q in range(4):
         if dofs[q] >= 0:
             r = run_index[dofs[q]]
-            w = N[q]
-            row = data[start[r]:start[r] + length[r]]
-            target = out[lo[r]:lo[r] + length[r]]
-            for k in range(row.size):
-                target[k] += w * row[k]
+            row, target = data[start[r]:start[r] + length[r]], out[lo[r]:lo[r] + length[r]]
+            for k in range(row.size):  # (here, not by _axpy: multiply–adds fused as this function's fastmath allows)
+                target[k] += N[q] * row[k]
 
 
 @njit(cache=True, nogil=True)
@@ -203,6 +207,7 @@ def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, 
     on = np.zeros(W, dtype=np.int64)
     ZN = np.zeros((W, n_s))
     window = np.zeros((W, 2), dtype=np.int64)  # the columns where each row of ZN may be non-zero
+    data, start, lo, length, run_index = table
     c0, c1 = c[4], c[5]
     U[0], V[0], A[0] = u, v, a
     for k in range(n_steps):
@@ -254,7 +259,8 @@ def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, 
             x_s = u_eq[:n_s]
             for i in range(n_on):
                 h = on[i]
-                _influence_rows(table, running_dofs[element[h]], shapes[h, 0], ZN[i], window[i])
+                _influence_rows(data, start, lo, length, run_index, running_dofs[element[h]], shapes[h, 0], ZN[i],
+                                window[i])
             cap = np.eye(n_on)
             T = np.zeros((n_on, n_on))
             z = np.zeros(n_on)
@@ -276,9 +282,7 @@ def _march(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MB, CB, cb, 
                             cap[i, j] -= dim * T[m, j]
             dense_solve(cap, z)
             for i in range(n_on):
-                row, w_lo = ZN[i], window[i, 0]
-                for col in range(w_lo, window[i, 1]):
-                    x_s[col] -= z[i] * row[col]
+                _axpy(-z[i], ZN[i, window[i, 0]:window[i, 1]], x_s[window[i, 0]:window[i, 1]])
             u_eq[n_s:] = w_v  # x_v = A_vv⁻¹ r_v + Σ_h A_vv⁻¹ b_h (e_h·x_s)
             for i in range(n_on):
                 h = on[i]
@@ -427,24 +431,17 @@ def paired_product(indptr, indices, x_data, y_data, hx, hy, out) -> None:
 
 
 @njit(cache=True)
-def _table_entry(table, row_dof, col):
-    """A_ss0⁻¹[row_dof, col] from the table of :func:`inverse_rows` (zero outside the row's window)."""
-    data, start, lo, length, run_index = table
-    r = run_index[row_dof]
-    k = col - lo[r]
-    return data[start[r] + k] if 0 <= k < length[r] else 0.0
-
-
-@njit(cache=True)
-def _table_block(table, d_i, d_j, out):
-    """out[p, q] = A_ss0⁻¹[d_i[p], d_j[q]] from the table (the rows at d_j, read at the columns d_i; zero at
-    fixed DOFs)."""
+def _table_block(data, start, lo, length, run_index, d_i, d_j, out):
+    """out[p, q] = A_ss0⁻¹[d_i[p], d_j[q]] from the table of :func:`inverse_rows` (its arrays; the rows at d_j,
+    read at the columns d_i; zero at fixed DOFs and outside a row's window)."""
     out[:, :] = 0.0
     for q in range(4):
         if d_j[q] >= 0:
+            r = run_index[d_j[q]]
             for p in range(4):
-                if d_i[p] >= 0:
-                    out[p, q] = _table_entry(table, d_j[q], d_i[p])
+                k = d_i[p] - lo[r]
+                if d_i[p] >= 0 and 0 <= k < length[r]:
+                    out[p, q] = data[start[r] + k]
 
 
 @njit(cache=True)
@@ -496,6 +493,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     blocks = np.zeros((n_hz, n_hz, 4, 4))  # A_ss0⁻¹ at the DOFs of wheels i, j: refreshed as a wheel changes element
     block_element = np.full(n_hz, -2, dtype=np.int64)  # the element each wheel's blocks were read at
     moved = np.zeros(n_hz, dtype=np.bool_)
+    data, start, lo, length, run_index = table
     d_free, delta, R, kH = np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz)
     for i in range(n_hz):
         delta[i] = delta0[hz[i]]
@@ -535,7 +533,8 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
                 continue
             for i in range(n_hz):
                 if element[hz[i]] >= 0 and (i >= j or not moved[i]):
-                    _table_block(table, running_dofs[element[hz[i]]], running_dofs[element[hz[j]]], blocks[i, j])
+                    _table_block(data, start, lo, length, run_index, running_dofs[element[hz[i]]],
+                                 running_dofs[element[hz[j]]], blocks[i, j])
                     blocks[j, i] = blocks[i, j].T
         for j in range(n_hz):
             hj = hz[j]
