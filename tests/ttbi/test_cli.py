@@ -206,3 +206,25 @@ def test_schema_prints_the_json_schema(which):
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout) == (case_json_schema() if which == "case" else results_schema())
     assert ttbi("schema", "study").returncode == 2
+
+
+@pytest.mark.parametrize("command, absent", [
+    (["validate", ROOT / "examples" / "cases" / "lou2007-ex1-full.json"], ("numpy", "numba", "scipy")),
+    (["sweep", ROOT / "bench" / "cases" / "hslm-a-20m-envelope.json", "--speeds", "100:102:2"],
+     ("scipy.sparse", "scipy.signal", "tqdm", "matplotlib")),
+])
+def test_a_command_imports_only_what_it_needs(tmp_path, command, absent):
+    """What a process start costs: ``validate`` needs the case models alone; the modal path (an HSLM envelope)
+    needs no sparse matrices, no scipy.signal and no plotting (numba's first call imports scipy.linalg)."""
+    probe = tmp_path / "probe.py"
+    probe.write_text("import runpy, sys\nsys.argv = ['ttbi'] + sys.argv[1:]\n"
+                     "try:\n    runpy.run_module('ttbi.cli', run_name='__main__')\nexcept SystemExit as exc:\n"
+                     "    assert not exc.code, exc.code\nprint(' '.join(sorted(sys.modules)))\n")
+    if command[0] == "sweep":
+        command = command + ["--out", tmp_path / "out"]
+    run = subprocess.run([sys.executable, str(probe)] + [str(c) for c in command], capture_output=True, text=True,
+                         timeout=300, cwd=ROOT)
+    assert run.returncode == 0, run.stderr[-2000:]
+    loaded = set(run.stdout.strip().splitlines()[-1].split())
+    assert not [m for m in absent if m in loaded], sorted(m for m in loaded if m.split(".")[0] in
+                                                          {a.split(".")[0] for a in absent})
