@@ -21,9 +21,10 @@ A_vs x_s)) leaves
 a rank-W update (W wheels on the track) of the constant, banded A_ss0.  Per
 speed, A_ss0 is factorised once (banded Cholesky, DOFs numbered by station
 so the band is narrow) and the rows of A_ss0⁻¹ at the running DOFs are
-tabulated (memory: running DOFs × structure DOFs); per step, Woodbury's
-identity costs one banded solve, a combination of W tabulated rows and one
-W×W solve.  The step loop is compiled with numba.
+tabulated, each over the window where it is not negligible (:func:`inverse_rows`:
+memory and time grow with the model's length, not its square); per step,
+Woodbury's identity costs one banded solve, a combination of W tabulated rows
+and one W×W solve.  The step loop is compiled with numba.
 
 Hertz contact (:mod:`solver.solve.contact`): the wheelsets have their own DOFs and the rail sees only the
 point forces N_hᵀ R_h, so A_ss = A_ss0 and A_vv are constant and coupled only through R.  Per step the free
@@ -68,10 +69,10 @@ def banded_upper(A: sp.spmatrix) -> tuple[np.ndarray, int]:
     return ab, u
 
 
-def banded_factor(A: sp.spmatrix) -> tuple[np.ndarray, int, np.ndarray]:
-    """Cholesky factor U (A = UᵀU) of a symmetric positive definite banded matrix, stored by rows for
+def banded_factor(A: sp.spmatrix) -> tuple[np.ndarray, int]:
+    """Cholesky factor U (A = UᵀU, LAPACK) of a symmetric positive definite banded matrix, stored by rows for
     :func:`banded_solve`: ``F[i, k] = U[i, i + k]`` (k = 0..u) with the reciprocal pivot ``F[i, 0] = 1/U[i, i]``.
-    Returns (F, u, cb) with ``cb`` LAPACK's upper banded layout ``cb[u + i − j, j] = U[i, j]``."""
+    Returns (F, u)."""
     import scipy.linalg  # here, not at import: the modal path needs no scipy
 
     ab, u = banded_upper(A)
@@ -81,7 +82,7 @@ def banded_factor(A: sp.spmatrix) -> tuple[np.ndarray, int, np.ndarray]:
     for k in range(u + 1):
         F[: n - k, k] = cb[u - k, k:]
     F[:, 0] = 1.0 / F[:, 0]
-    return F, u, cb
+    return F, u
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
@@ -631,7 +632,7 @@ class SpeedFactors:
         c = rule.coefficients
         c0, c1 = c[4], c[5]
         A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
-        self.cholesky, self.bandwidth, _ = banded_factor(A_ss0)
+        self.cholesky, self.bandwidth = banded_factor(A_ss0)
         self.table = running_table(model, self.cholesky)
         veh = model.vehicles
         has_veh = veh.n_dof > 0
@@ -700,7 +701,7 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     c0, c1 = c[4], c[5]
     veh = model.vehicles
     A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
-    F, _, _ = banded_factor(A_ss0)
+    F, _ = banded_factor(A_ss0)
     reach = profile_reach(F)
     table = running_table(model, F)
     Av_inv = vehicle_inverse(model, c0, c1)
