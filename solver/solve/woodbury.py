@@ -308,16 +308,20 @@ def profile_reach(F: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _profile_sweeps(F: np.ndarray, reach: np.ndarray, y: np.ndarray, start: int) -> None:
-    """Uᵀ U y = y in place over each row's profile, the forward pass from row ``start`` (entries of y before it
-    are zero)."""
-    n = F.shape[0]
-    for i in range(start, n):  # Uᵀ y = b by rows of U: y_i is final, push it into the next reach[i] entries
+def _forward(F: np.ndarray, reach: np.ndarray, y: np.ndarray, start: int) -> None:
+    """Uᵀ y = y in place over each row's profile, from row ``start`` (the entries of y before it are zero)."""
+    for i in range(start, F.shape[0]):  # by rows of U: y_i is final, push it into the next reach[i] entries
         yi = y[i] * F[i, 0]
         y[i] = yi
         for k in range(1, reach[i] + 1):
             y[i + k] -= F[i, k] * yi
-    for i in range(n - 1, -1, -1):  # U x = y
+
+
+@njit(cache=True, nogil=True)
+def _backward(F: np.ndarray, reach: np.ndarray, y: np.ndarray, stop: int) -> None:
+    """U x = y in place over each row's profile, rows n − 1 down to ``stop`` (row i needs only rows after it, so
+    rows ≥ stop are exact; rows before it are left as they are)."""
+    for i in range(F.shape[0] - 1, stop - 1, -1):
         s = y[i]
         for k in range(1, reach[i] + 1):
             s -= F[i, k] * y[i + k]
@@ -330,7 +334,8 @@ def profile_solve(F: np.ndarray, reach: np.ndarray, b: np.ndarray, x: np.ndarray
     n, u = b.size, F.shape[1] - 1
     y = np.zeros(n + u)
     y[:n] = b
-    _profile_sweeps(F, reach, y, 0)
+    _forward(F, reach, y, 0)
+    _backward(F, reach, y, 0)
     x[:] = y[:n]
 
 
@@ -482,7 +487,8 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     u, v, a = u0.copy(), v0s.copy(), a0.copy()
     hM, hC, u_eq = np.zeros(n), np.zeros(n), np.zeros(n)
     r_s, r_v, w_v = np.zeros(n_s), np.zeros(n_v), np.zeros(n_v)
-    f_s, dx_s = np.zeros(n_s), np.zeros(n_s)
+    u_band = cb.shape[1] - 1
+    y_free, x_free, y_contact = np.zeros(n_s + u_band), np.zeros(n_s + u_band), np.zeros(n_s + u_band)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
     hz = np.zeros(W, dtype=np.int64)  # the wheels on Hertz springs
     n_hz = 0
@@ -510,7 +516,19 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
         for h in range(W):  # bare axle forces: P_h on the rail
             if wheelset[h] < 0 and element[h] >= 0:
                 _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], r_s)
-        profile_solve(cb, reach, r_s, u_eq[:n_s])
+        first = n_s  # the first structure DOF under a wheel on Hertz springs
+        for i in range(n_hz):
+            if element[hz[i]] >= 0:
+                for q in range(4):
+                    if running_dofs[element[hz[i]], q] >= 0:
+                        first = min(first, running_dofs[element[hz[i]], q])
+        # x_s = A_ss0⁻¹ (r_s + Σ N_jᵀ R_j) in two passes and two part-passes: y_free = U⁻ᵀ r_s; the free
+        # structure x_free = U⁻¹ y_free on the rows from ``first`` (all the compressions need); after Newton,
+        # y_contact = U⁻ᵀ Σ N_jᵀ R_j from ``first`` (the rows before it are zero) and x_s = U⁻¹ (y_free + y_contact)
+        y_free[:n_s] = r_s
+        _forward(cb, reach, y_free, 0)
+        x_free[first:n_s] = y_free[first:n_s]
+        _backward(cb, reach, x_free, first)
         if n_v > 0:
             _block_product(Mv, hM[n_s:], r_v)
             _block_product(Cv, hC[n_s:], w_v)
@@ -519,13 +537,12 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
                 r_v[wheelset[hz[i]]] += load[hz[i]]
             _block_product(Av_inv, r_v, w_v)
             u_eq[n_s:] = w_v
-        x_s = u_eq[:n_s]
         for i in range(n_hz):  # free compressions and the flexibility G
             h = hz[i]
             r0 = irr[k, h, 0] if has_irr else 0.0
             d_free[i] = delta0[h] + u_eq[n_s + wheelset[h]] - r0
             if element[h] >= 0:
-                d_free[i] -= _dot_dofs(shapes[h, 0], running_dofs[element[h]], x_s)
+                d_free[i] -= _dot_dofs(shapes[h, 0], running_dofs[element[h]], x_free)
         for i in range(n_hz):
             moved[i] = element[hz[i]] != block_element[i]
             block_element[i] = element[hz[i]]
@@ -572,13 +589,15 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
                 break
         if not converged:
             failed += 1
-        f_s[:] = 0.0  # x_s = A_ss0⁻¹ (r_s + Σ N_jᵀ R_j): a second solve
+        y_contact[first:n_s] = 0.0
         for i in range(n_hz):
             h = hz[i]
             if element[h] >= 0:
-                _scatter_dofs(R[i], shapes[h, 0], running_dofs[element[h]], f_s)
-        profile_solve(cb, reach, f_s, dx_s)
-        x_s += dx_s
+                _scatter_dofs(R[i], shapes[h, 0], running_dofs[element[h]], y_contact)
+        _forward(cb, reach, y_contact, first)
+        y_free[first:n_s] += y_contact[first:n_s]
+        _backward(cb, reach, y_free, 0)
+        u_eq[:n_s] = y_free[:n_s]
         for i in range(n_hz):
             h = hz[i]
             b = wheel_block[h]
