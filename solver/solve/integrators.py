@@ -66,21 +66,34 @@ class StepRule:
                          g / b - 1, 1 / (2 * b) - 1, h * (g / (2 * b) - 1)])
 
 
+@njit(cache=True, inline="always")
+def history_at(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, hM: np.ndarray, hC: np.ndarray,
+               i: int) -> None:
+    """hM[i] = c0 u + c2 u̇ + c4 ü and hC[i] = c1 u + c3 u̇ + c5 ü of DOF i (the RHS multiplies M hM + C hC)."""
+    hM[i] = c[4] * u[i] + c[6] * v[i] + c[8] * a[i]
+    hC[i] = c[5] * u[i] + c[7] * v[i] + c[9] * a[i]
+
+
 @njit(cache=True)
 def history_vectors(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, hM: np.ndarray, hC: np.ndarray) -> None:
-    """hM = c0 u + c2 u̇ + c4 ü and hC = c1 u + c3 u̇ + c5 ü (the RHS multiplies M hM + C hC)."""
+    """:func:`history_at` of every DOF."""
     for i in range(u.size):
-        hM[i] = c[4] * u[i] + c[6] * v[i] + c[8] * a[i]
-        hC[i] = c[5] * u[i] + c[7] * v[i] + c[9] * a[i]
+        history_at(c, u, v, a, hM, hC, i)
+
+
+@njit(cache=True, inline="always")
+def advance_at(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, i: int, u_eq: float) -> None:
+    """Overwrite (u, v, a) of DOF i at t with its state at t + Δt from its solution ``u_eq`` at t + τΔt."""
+    dt, tau, beta, gamma = c[0], c[1], c[2], c[3]
+    a_eq = c[4] * (u_eq - u[i]) - c[6] * v[i] - c[8] * a[i]
+    a1 = a[i] + (a_eq - a[i]) / tau
+    u[i] = u[i] + dt * v[i] + dt * dt * ((0.5 - beta) * a[i] + beta * a1)
+    v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a1)
+    a[i] = a1
 
 
 @njit(cache=True)
 def advance(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, u_eq: np.ndarray) -> None:
-    """Overwrite (u, v, a) at t with the state at t + Δt from the solution u_eq at t + τΔt."""
-    dt, tau, beta, gamma = c[0], c[1], c[2], c[3]
+    """Overwrite (u, v, a) at t with the state at t + Δt from the solution u_eq at t + τΔt (:func:`advance_at`)."""
     for i in range(u.size):
-        a_eq = c[4] * (u_eq[i] - u[i]) - c[6] * v[i] - c[8] * a[i]
-        a1 = a[i] + (a_eq - a[i]) / tau
-        u[i] = u[i] + dt * v[i] + dt * dt * ((0.5 - beta) * a[i] + beta * a1)
-        v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a1)
-        a[i] = a1
+        advance_at(c, u, v, a, i, u_eq[i])

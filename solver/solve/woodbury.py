@@ -51,7 +51,7 @@ from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
 from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, hertz_force, hertz_stiffness, initial_state
 from solver.solve.direct import rigid_start
-from solver.solve.integrators import StepRule, advance, history_vectors
+from solver.solve.integrators import StepRule, advance, advance_at, history_at, history_vectors
 from solver.solve.states import StateHistory
 
 if TYPE_CHECKING:
@@ -339,6 +339,34 @@ def profile_solve(F: np.ndarray, reach: np.ndarray, b: np.ndarray, x: np.ndarray
     x[:] = y[:n]
 
 
+@njit(cache=True, nogil=True)
+def _rhs_forward(indptr, indices, M_data, C_data, hM, hC, F, reach, y) -> None:
+    """:func:`_forward` of r = y + M hM + C hC (M, C of :func:`paired_csr`), row i of the products made when
+    the pass reaches it: the products do not wait on the pass's chain, so the two overlap."""
+    for i in range(F.shape[0]):
+        s = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            j = indices[p]
+            s += M_data[p] * hM[j] + C_data[p] * hC[j]
+        yi = (y[i] + s) * F[i, 0]
+        y[i] = yi
+        for k in range(1, reach[i] + 1):
+            y[i + k] -= F[i, k] * yi
+
+
+@njit(cache=True, nogil=True)
+def _backward_advance(F, reach, y, c, u, v, a, hM, hC) -> None:
+    """:func:`_backward` of all rows, each row's solution (its u at t + τΔt) then advancing that DOF's u, u̇, ü
+    to t + Δt and making its history terms hM, hC for the next step (off the pass's chain, so they overlap)."""
+    for i in range(F.shape[0] - 1, -1, -1):
+        s = y[i]
+        for k in range(1, reach[i] + 1):
+            s -= F[i, k] * y[i + k]
+        y[i] = s * F[i, 0]
+        advance_at(c, u, v, a, i, y[i])
+        history_at(c, u, v, a, hM, hC, i)
+
+
 #: A row of A_ss0⁻¹ is kept out to where its entries have fallen below ROW_CUTOFF of its largest (and at least
 #: over the columns other wheels can be on): the rest is below rounding, and cutting it changes no result.
 ROW_CUTOFF = 1e-17
@@ -416,24 +444,13 @@ def _inverse_rows(F, reach, dofs, half):
 
 
 def paired_csr(X: sp.spmatrix, Y: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """X and Y on the union of their sparsity patterns, for :func:`paired_product`: (indptr, indices, X's
+    """X and Y on the union of their sparsity patterns, for :func:`_rhs_forward`: (indptr, indices, X's
     values, Y's values), zeros where one of them has none."""
     pattern = (abs(X) + abs(Y)).tocsr()
     pattern.sort_indices()
     rows = np.repeat(np.arange(pattern.shape[0]), np.diff(pattern.indptr))
     values = (np.asarray(Z.tocsr()[rows, pattern.indices]).ravel() for Z in (X, Y))
     return (pattern.indptr.astype(np.int64), pattern.indices.astype(np.int64), *values)
-
-
-@njit(cache=True, nogil=True)
-def paired_product(indptr, indices, x_data, y_data, hx, hy, out) -> None:
-    """out = X hx + Y hy for X, Y of :func:`paired_csr` (one pass over the pattern)."""
-    for i in range(out.size):
-        s = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
-            j = indices[p]
-            s += x_data[p] * hx[j] + y_data[p] * hy[j]
-        out[i] = s
 
 
 @njit(cache=True)
@@ -486,7 +503,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     n_el = running_dofs.shape[0]
     u, v, a = u0.copy(), v0s.copy(), a0.copy()
     hM, hC, u_eq = np.zeros(n), np.zeros(n), np.zeros(n)
-    r_s, r_v, w_v = np.zeros(n_s), np.zeros(n_v), np.zeros(n_v)
+    r_v, w_v = np.zeros(n_v), np.zeros(n_v)
     u_band = cb.shape[1] - 1
     y_free, x_free, y_contact = np.zeros(n_s + u_band), np.zeros(n_s + u_band), np.zeros(n_s + u_band)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
@@ -507,26 +524,27 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     failed = 0
     _record(u, v, a, keep, t0, v0, accel, offset, l, running_dofs, n_s, wheelset, load, G, delta0, r_rec[0],
             shapes, element, U[0], V[0], A[0], R_rec[0])
+    history_vectors(c, u, v, a, hM, hC)  # then each step's backward pass makes the next step's
     for k in range(n_steps):
         t_eq = t0 + (k + c[1]) * c[0]
         x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
         wheel_shapes(x_lead, offset, l, n_el, shapes, element)
-        history_vectors(c, u, v, a, hM, hC)
-        paired_product(MC_csr[0], MC_csr[1], MC_csr[2], MC_csr[3], hM[:n_s], hC[:n_s], r_s)
+        y_free[:n_s] = 0.0
         for h in range(W):  # bare axle forces: P_h on the rail
             if wheelset[h] < 0 and element[h] >= 0:
-                _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], r_s)
+                _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], y_free)
         first = n_s  # the first structure DOF under a wheel on Hertz springs
         for i in range(n_hz):
             if element[hz[i]] >= 0:
                 for q in range(4):
                     if running_dofs[element[hz[i]], q] >= 0:
                         first = min(first, running_dofs[element[hz[i]], q])
-        # x_s = A_ss0⁻¹ (r_s + Σ N_jᵀ R_j) in two passes and two part-passes: y_free = U⁻ᵀ r_s; the free
-        # structure x_free = U⁻¹ y_free on the rows from ``first`` (all the compressions need); after Newton,
-        # y_contact = U⁻ᵀ Σ N_jᵀ R_j from ``first`` (the rows before it are zero) and x_s = U⁻¹ (y_free + y_contact)
-        y_free[:n_s] = r_s
-        _forward(cb, reach, y_free, 0)
+        # x_s = A_ss0⁻¹ (r_s + Σ N_jᵀ R_j) in two passes and two part-passes: y_free = U⁻ᵀ r_s (r_s = M hM + C hC
+        # + the axle forces, each row made as the forward pass reaches it); the free structure x_free = U⁻¹ y_free
+        # on the rows from ``first`` (all the compressions need); after Newton, y_contact = U⁻ᵀ Σ N_jᵀ R_j from
+        # ``first`` (the rows before it are zero) and x_s = U⁻¹ (y_free + y_contact), each row advanced in time
+        # as the backward pass makes it
+        _rhs_forward(MC_csr[0], MC_csr[1], MC_csr[2], MC_csr[3], hM, hC, cb, reach, y_free)
         x_free[first:n_s] = y_free[first:n_s]
         _backward(cb, reach, x_free, first)
         if n_v > 0:
@@ -596,15 +614,15 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
                 _scatter_dofs(R[i], shapes[h, 0], running_dofs[element[h]], y_contact)
         _forward(cb, reach, y_contact, first)
         y_free[first:n_s] += y_contact[first:n_s]
-        _backward(cb, reach, y_free, 0)
-        u_eq[:n_s] = y_free[:n_s]
+        _backward_advance(cb, reach, y_free, c, u, v, a, hM, hC)
         for i in range(n_hz):
             h = hz[i]
             b = wheel_block[h]
             col = wheelset[h] - nb * b
             for p in range(nb):
                 u_eq[n_s + nb * b + p] -= R[i] * Av_inv[b, p, col]
-        advance(c, u, v, a, u_eq)
+        advance(c, u[n_s:], v[n_s:], a[n_s:], u_eq[n_s:])
+        history_vectors(c, u[n_s:], v[n_s:], a[n_s:], hM[n_s:], hC[n_s:])
         _record(u, v, a, keep, t0 + (k + 1) * c[0], v0, accel, offset, l, running_dofs, n_s, wheelset, load, G,
                 delta0, r_rec[k + 1], shapes, element, U[k + 1], V[k + 1], A[k + 1], R_rec[k + 1])
     return failed
