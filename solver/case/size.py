@@ -261,8 +261,9 @@ def _monitor_dofs(case: Case) -> int:
 
 
 def table_width(case: Case, n_structure: int) -> int:
-    """Columns a row of the A_ss0⁻¹ table keeps at most: the DOFs a train length spans where they are densest
-    (the rail over a deck), on either side of the row's DOF and as far again for the row's decay."""
+    """Columns a row of the A_ss0⁻¹ table keeps, about: the DOFs a train length spans where they are densest (the
+    rail over a deck), on either side of the row's DOF and as far again for the row's decay (A_ss0⁻¹ decays
+    within metres at the time steps the rules give; tests/solver/solve/test_inverse_table.py)."""
     l, l_r = case.mesh.element_length, rail_element_length(case)
     density = 2 / l + (2 / l_r if case.track else 0.0)  # DOF per metre
     reach = math.ceil(case.consist().length * density) + 8
