@@ -502,8 +502,8 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     W = offset.size
     n_el = running_dofs.shape[0]
     u, v, a = u0.copy(), v0s.copy(), a0.copy()
-    hM, hC, u_eq = np.zeros(n), np.zeros(n), np.zeros(n)
-    r_v, w_v = np.zeros(n_v), np.zeros(n_v)
+    hM, hC = np.zeros(n), np.zeros(n)
+    r_v, w_v, x_v = np.zeros(n_v), np.zeros(n_v), np.zeros(n_v)  # x_v: the vehicles at t + τΔt
     u_band = cb.shape[1] - 1
     y_free, x_free, y_contact = np.zeros(n_s + u_band), np.zeros(n_s + u_band), np.zeros(n_s + u_band)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
@@ -554,11 +554,11 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
             for i in range(n_hz):
                 r_v[wheelset[hz[i]]] += load[hz[i]]
             _block_product(Av_inv, r_v, w_v)
-            u_eq[n_s:] = w_v
+            x_v[:] = w_v
         for i in range(n_hz):  # free compressions and the flexibility G
             h = hz[i]
             r0 = irr[k, h, 0] if has_irr else 0.0
-            d_free[i] = delta0[h] + u_eq[n_s + wheelset[h]] - r0
+            d_free[i] = delta0[h] + x_v[wheelset[h]] - r0
             if element[h] >= 0:
                 d_free[i] -= _dot_dofs(shapes[h, 0], running_dofs[element[h]], x_free)
         for i in range(n_hz):
@@ -620,8 +620,8 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
             b = wheel_block[h]
             col = wheelset[h] - nb * b
             for p in range(nb):
-                u_eq[n_s + nb * b + p] -= R[i] * Av_inv[b, p, col]
-        advance(c, u[n_s:], v[n_s:], a[n_s:], u_eq[n_s:])
+                x_v[nb * b + p] -= R[i] * Av_inv[b, p, col]
+        advance(c, u[n_s:], v[n_s:], a[n_s:], x_v)
         history_vectors(c, u[n_s:], v[n_s:], a[n_s:], hM[n_s:], hC[n_s:])
         _record(u, v, a, keep, t0 + (k + 1) * c[0], v0, accel, offset, l, running_dofs, n_s, wheelset, load, G,
                 delta0, r_rec[k + 1], shapes, element, U[k + 1], V[k + 1], A[k + 1], R_rec[k + 1])
@@ -645,13 +645,13 @@ def _record(u, v, a, keep, t, v0, accel, offset, l, running_dofs, n_s, wheelset,
         R[h] = hertz_force(d, G[h])
 
 
-def running_table(model: Model, F: np.ndarray) -> tuple:
-    """The table of :func:`inverse_rows` at the structure DOFs of the running surface (an empty one where no
-    wheel has DOFs of its own to couple: bare axle forces need none), from A_ss0's row-stored factor ``F``."""
+def running_table(model: Model, F: np.ndarray, reach: np.ndarray) -> tuple:
+    """The table of :func:`inverse_rows` at the structure DOFs of the running surface (an empty one without
+    vehicle DOFs: bare axle forces need none), from A_ss0's row-stored factor ``F`` and its profile ``reach``."""
     running = np.unique(model.running_dofs[model.running_dofs >= 0])
-    if not np.any(model.vehicles.wheelset >= 0) and model.vehicles.n_dof == 0:
+    if model.vehicles.n_dof == 0:
         running = running[:0]
-    return inverse_rows(F, profile_reach(F), running, table_reach(model))
+    return inverse_rows(F, reach, running, table_reach(model))
 
 
 def vehicle_inverse(model: Model, c0: float, c1: float) -> np.ndarray:
@@ -670,7 +670,7 @@ class SpeedFactors:
         c0, c1 = c[4], c[5]
         A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
         self.cholesky, self.bandwidth = banded_factor(A_ss0)
-        self.table = running_table(model, self.cholesky)
+        self.table = running_table(model, self.cholesky, profile_reach(self.cholesky))
         veh = model.vehicles
         has_veh = veh.n_dof > 0
         self.Mv, self.Cv = veh.blocks_M, veh.blocks_C
@@ -740,7 +740,7 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     A_ss0 = (model.K_s + c0 * model.M_s + c1 * model.C_s).tocsr()
     F, _ = banded_factor(A_ss0)
     reach = profile_reach(F)
-    table = running_table(model, F)
+    table = running_table(model, F, reach)
     Av_inv = vehicle_inverse(model, c0, c1)
     t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
     irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)

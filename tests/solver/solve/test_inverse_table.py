@@ -12,7 +12,7 @@ from conftest import case_dict
 from solver import build_model, parse_case
 from solver.model.kinematics import wheel_shapes
 from solver.solve.integrators import StepRule
-from solver.solve.woodbury import banded_factor, running_table
+from solver.solve.woodbury import banded_factor, profile_reach, running_table
 from solver.sweep import time_grid
 
 
@@ -21,6 +21,12 @@ def effective_matrix(model, speed: float):
     rule = StepRule.from_case(model.case.analysis.integrator, time_grid(model, speed).dt)
     c = rule.coefficients
     return (model.K_s + c[4] * model.M_s + c[5] * model.C_s).tocsr()
+
+
+def table_of(model, A):
+    """The kernels' table of A_ss0⁻¹ rows for the effective matrix ``A``."""
+    F = banded_factor(A)[0]
+    return running_table(model, F, profile_reach(F))
 
 
 def row_of(table, dof: int, n: int) -> np.ndarray:
@@ -44,7 +50,7 @@ def example(spans: int = 3, default_model: bool = False) -> dict:
 def test_the_windows_hold_the_rows_of_the_inverse_to_rounding(default_model, speed):
     model = build_model(parse_case(example(default_model=default_model)))
     A = effective_matrix(model, speed)
-    table = running_table(model, banded_factor(A)[0])
+    table = table_of(model, A)
     running = np.unique(model.running_dofs[model.running_dofs >= 0])
     some = running[:: max(1, running.size // 40)]
     E = np.zeros((model.n_structure, some.size))
@@ -58,7 +64,7 @@ def test_every_pair_of_wheel_dofs_lies_inside_the_windows():
     """Default model (Hertz blocks): at positions over the whole passage, each wheel's DOFs are inside the window
     of every other wheel's rows — a window cut short would read zeros where A_ss0⁻¹ is not zero."""
     model = build_model(parse_case(example(default_model=True)))
-    table = running_table(model, banded_factor(effective_matrix(model, 104.0))[0])
+    table = table_of(model, effective_matrix(model, 104.0))
     _, _, lo, length, run_index = table
     W = model.vehicles.n_wheels
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
@@ -74,6 +80,6 @@ def test_on_a_long_bridge_the_table_is_a_band_not_a_square():
     """54 spans of 30 m (4361 DOF, paper preset) at 200 m/s: the rows reach the train's length and their decay,
     a small part of the 1.6 km model."""
     model = build_model(parse_case(example(spans=54)))
-    data, start, lo, length, run_index = running_table(model, banded_factor(effective_matrix(model, 200.0))[0])
+    data, start, lo, length, run_index = table_of(model, effective_matrix(model, 200.0))
     assert length.max() < model.n_structure / 4, (length.max(), model.n_structure)
     assert data.size < 0.25 * start.size * model.n_structure
