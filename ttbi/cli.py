@@ -30,6 +30,7 @@ import argparse
 import importlib.util
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -476,6 +477,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error (2): argparse has printed it
         return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    # before numpy loads its BLAS: the speeds run on our threads, and BLAS's own threads would only spin
+    # against them (Example 1's default-model sweep with --workers 2: 11–15 % of its wall time)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
     return args.run(args)
 
 

@@ -18,8 +18,9 @@ Rules used (docs/theory.md, "Entry and exit", "Rail mesh", "Time step"):
   train position, Δx = l/10 apart (:func:`static_positions`), a few copies of each (``STATIC_COPIES``);
 * memory of one speed: the state history u, u̇, ü at every step (3 (N + 1) doubles per DOF kept: every DOF,
   or with Hertz contact the vehicles' and those the monitors read, :func:`_monitor_dofs`) and the Woodbury
-  table, rows of A_ss0⁻¹ at the running-surface DOFs, each over a window of columns: the train's reach on
-  either side and as far again for the row's decay (n_run × min(n_s, 4 × reach) doubles, :func:`table_width`).
+  table, rows of A_ss0⁻¹ at the running-surface DOFs, each over the window of columns where it has not decayed,
+  bounded here by twice the train's reach on either side (n_run × min(n_s, 4 × reach) doubles,
+  :func:`table_width`).
 """
 
 from __future__ import annotations
@@ -261,9 +262,10 @@ def _monitor_dofs(case: Case) -> int:
 
 
 def table_width(case: Case, n_structure: int) -> int:
-    """Columns a row of the A_ss0⁻¹ table keeps, about: the DOFs a train length spans where they are densest (the
-    rail over a deck), on either side of the row's DOF and as far again for the row's decay (A_ss0⁻¹ decays
-    within metres at the time steps the rules give; tests/solver/solve/test_inverse_table.py)."""
+    """Columns a row of the A_ss0⁻¹ table keeps, at most: twice the DOFs a train length spans where they are
+    densest (the rail over a deck), on either side of the row's DOF.  The rows are cut where they have decayed,
+    within metres at the time steps the rules give (tests/solver/solve/test_inverse_table.py), so this bounds
+    the table from above (Example 1's default model: 400–650 columns on average, bounded by its 3818)."""
     l, l_r = case.mesh.element_length, rail_element_length(case)
     density = 2 / l + (2 / l_r if case.track else 0.0)  # DOF per metre
     reach = math.ceil(case.consist().length * density) + 8

@@ -92,6 +92,19 @@ def advance_at(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, i: in
     a[i] = a1
 
 
+@njit(cache=True, inline="always")
+def correct_at(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, hM: np.ndarray, hC: np.ndarray, i: int,
+               du_eq: float) -> None:
+    """Correct the state :func:`advance_at` made for DOF i, and its history terms, for a change ``du_eq`` of the
+    solution it was given (the step is linear in u_eq: ∂ü₁/∂u_eq = c0/τ, u̇₁ and u₁ follow by γΔt and βΔt²)."""
+    dt, tau, beta, gamma = c[0], c[1], c[2], c[3]
+    da = c[4] * du_eq / tau
+    a[i] += da
+    v[i] += dt * gamma * da
+    u[i] += dt * dt * beta * da
+    history_at(c, u, v, a, hM, hC, i)
+
+
 @njit(cache=True)
 def advance(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, u_eq: np.ndarray) -> None:
     """Overwrite (u, v, a) at t with the state at t + Δt from the solution u_eq at t + τΔt (:func:`advance_at`)."""

@@ -51,7 +51,7 @@ from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
 from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, hertz_force, hertz_stiffness, initial_state
 from solver.solve.direct import rigid_start
-from solver.solve.integrators import StepRule, advance, advance_at, history_at, history_vectors
+from solver.solve.integrators import StepRule, advance, advance_at, correct_at, history_at, history_vectors
 from solver.solve.states import StateHistory
 
 if TYPE_CHECKING:
@@ -172,23 +172,28 @@ def _axpy(a, x, y):
 
 
 @njit(cache=True, fastmath=True)
-def _influence_rows(data, start, lo, length, run_index, dofs, N, out, window):
-    """out = A_ss0⁻¹ Nᵀ for a wheel on DOFs ``dofs`` with shape row N (uses the symmetry of A_ss0), over the
-    columns ``window`` = [lo, hi) where the table (:func:`inverse_rows`, its arrays) keeps its rows (zero
-    elsewhere; the previous window is cleared first)."""
-    out[window[0]:window[1]] = 0.0
+def _add_influence(data, start, lo, length, run_index, dofs, N, scale, out):
+    """out += scale · A_ss0⁻¹ Nᵀ for a wheel on DOFs ``dofs`` with shape row N (uses the symmetry of A_ss0), from
+    the table (:func:`inverse_rows`, its arrays) over its rows' windows; returns the columns [lo, hi) it
+    touched."""
     w_lo, w_hi = out.size, 0
     for q in range(4):
         if dofs[q] >= 0:
             r = run_index[dofs[q]]
             w_lo, w_hi = min(w_lo, lo[r]), max(w_hi, lo[r] + length[r])
-    window[0], window[1] = w_lo, max(w_lo, w_hi)
-    for q in range(4):
-        if dofs[q] >= 0:
-            r = run_index[dofs[q]]
+            f = scale * N[q]
             row, target = data[start[r]:start[r] + length[r]], out[lo[r]:lo[r] + length[r]]
-            for k in range(row.size):  # (here, not by _axpy: multiply–adds fused as this function's fastmath allows)
-                target[k] += N[q] * row[k]
+            for k in range(row.size):  # (not by _axpy: multiply–adds fused as this function's fastmath allows)
+                target[k] += f * row[k]
+    return w_lo, max(w_lo, w_hi)
+
+
+@njit(cache=True)
+def _influence_rows(data, start, lo, length, run_index, dofs, N, out, window):
+    """out = A_ss0⁻¹ Nᵀ (:func:`_add_influence`) over the columns ``window`` = [lo, hi) it sets (zero elsewhere;
+    the previous window is cleared first)."""
+    out[window[0]:window[1]] = 0.0
+    window[0], window[1] = _add_influence(data, start, lo, length, run_index, dofs, N, 1.0, out)
 
 
 @njit(cache=True, nogil=True)
@@ -308,40 +313,9 @@ def profile_reach(F: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _forward(F: np.ndarray, reach: np.ndarray, y: np.ndarray, start: int) -> None:
-    """Uᵀ y = y in place over each row's profile, from row ``start`` (the entries of y before it are zero)."""
-    for i in range(start, F.shape[0]):  # by rows of U: y_i is final, push it into the next reach[i] entries
-        yi = y[i] * F[i, 0]
-        y[i] = yi
-        for k in range(1, reach[i] + 1):
-            y[i + k] -= F[i, k] * yi
-
-
-@njit(cache=True, nogil=True)
-def _backward(F: np.ndarray, reach: np.ndarray, y: np.ndarray, stop: int) -> None:
-    """U x = y in place over each row's profile, rows n − 1 down to ``stop`` (row i needs only rows after it, so
-    rows ≥ stop are exact; rows before it are left as they are)."""
-    for i in range(F.shape[0] - 1, stop - 1, -1):
-        s = y[i]
-        for k in range(1, reach[i] + 1):
-            s -= F[i, k] * y[i + k]
-        y[i] = s * F[i, 0]
-
-
-@njit(cache=True, nogil=True)
-def profile_solve(F: np.ndarray, reach: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
-    """:func:`banded_solve` over each row's profile only (``reach`` of :func:`profile_reach`)."""
-    n, u = b.size, F.shape[1] - 1
-    y = np.zeros(n + u)
-    y[:n] = b
-    _forward(F, reach, y, 0)
-    _backward(F, reach, y, 0)
-    x[:] = y[:n]
-
-
-@njit(cache=True, nogil=True)
 def _rhs_forward(indptr, indices, M_data, C_data, hM, hC, F, reach, y) -> None:
-    """:func:`_forward` of r = y + M hM + C hC (M, C of :func:`paired_csr`), row i of the products made when
+    """Uᵀ y = r in place, r = y + M hM + C hC (M, C of :func:`paired_csr`), by rows of U over each row's profile
+    (``reach``): y_i is final, then pushed into the next reach[i] entries.  Row i of the products is made when
     the pass reaches it: the products do not wait on the pass's chain, so the two overlap."""
     for i in range(F.shape[0]):
         s = 0.0
@@ -356,8 +330,9 @@ def _rhs_forward(indptr, indices, M_data, C_data, hM, hC, F, reach, y) -> None:
 
 @njit(cache=True, nogil=True)
 def _backward_advance(F, reach, y, c, u, v, a, hM, hC) -> None:
-    """:func:`_backward` of all rows, each row's solution (its u at t + τΔt) then advancing that DOF's u, u̇, ü
-    to t + Δt and making its history terms hM, hC for the next step (off the pass's chain, so they overlap)."""
+    """U x = y in place over each row's profile, rows n − 1 down to 0, each row's solution (its u at t + τΔt) then
+    advancing that DOF's u, u̇, ü to t + Δt and making its history terms hM, hC for the next step (off the
+    pass's chain, so they overlap)."""
     for i in range(F.shape[0] - 1, -1, -1):
         s = y[i]
         for k in range(1, reach[i] + 1):
@@ -367,44 +342,32 @@ def _backward_advance(F, reach, y, c, u, v, a, hM, hC) -> None:
         history_at(c, u, v, a, hM, hC, i)
 
 
-#: A row of A_ss0⁻¹ is kept out to where its entries have fallen below ROW_CUTOFF of its largest (and at least
-#: over the columns other wheels can be on): the rest is below rounding, and cutting it changes no result.
+#: A row of A_ss0⁻¹ is kept out to where its entries have fallen below ROW_CUTOFF of its largest: beyond, the
+#: kernels read zeros, which changes no result (the entries are below rounding).
 ROW_CUTOFF = 1e-17
 
 
-def table_reach(model: Model) -> int:
-    """How far apart [DOF numbers] two structure DOFs under wheels of the train can be at one instant: the
-    columns every row of the table must keep (:func:`inverse_rows`)."""
-    offsets = model.running_offset
-    span = int(np.ceil((offsets.max() - offsets.min()) / model.l_run)) + 1 if offsets.size else 0
-    d = model.running_dofs
-    valid = d >= 0
-    highest = np.where(valid, d, -1).max(axis=1)
-    lowest = np.where(valid, d, np.iinfo(np.int64).max).min(axis=1)
-    ahead = np.array([highest[e:e + span + 1].max() for e in range(d.shape[0])])
-    return int(max(np.max(ahead - lowest), 0))
-
-
-def inverse_rows(F: np.ndarray, reach: np.ndarray, dofs: np.ndarray, half: int) -> tuple:
-    """Rows ``dofs`` of A⁻¹ (A symmetric: rows are columns), each over a window of columns: at least
-    [d − half, d + half], and on while the entries exceed :data:`ROW_CUTOFF` of the row's largest.  A table
+def inverse_rows(F: np.ndarray, reach: np.ndarray, dofs: np.ndarray) -> tuple:
+    """Rows ``dofs`` of A⁻¹ (A symmetric: rows are columns), each over the window of columns where its entries
+    exceed :data:`ROW_CUTOFF` of the row's largest (A_ss0⁻¹ decays along the structure: within metres at the
+    time steps of the rules, over a bridge's length at the paper's coarse ones).  A table
     ``(data, start, lo, length, run_index)``: row r holds A⁻¹[dofs[r], lo[r] + k] at data[start[r] + k],
     k < length[r]; run_index maps a structure DOF to its row (−1: none).  Memory and time grow with the
-    window, not with the model, where A⁻¹ decays along the structure (long bridges)."""
-    data, start, lo, length = _inverse_rows(F, reach, dofs, half)
+    window, not with the model."""
+    data, start, lo, length = _inverse_rows(F, reach, dofs)
     run_index = np.full(F.shape[0], -1, dtype=np.int64)
     run_index[dofs] = np.arange(dofs.size)
     return data, start, lo, length, run_index
 
 
 @njit(cache=True, nogil=True)
-def _inverse_rows(F, reach, dofs, half):
+def _inverse_rows(F, reach, dofs):
     """:func:`inverse_rows` by profile solves of unit vectors, each forward pass from its unit entry and
     stopped (like the backward pass) where the entries have stayed below the cut-off for a band's length."""
     n, u = F.shape[0], F.shape[1] - 1
     y = np.zeros(n + u)
     start, lo, length = np.zeros(dofs.size, np.int64), np.zeros(dofs.size, np.int64), np.zeros(dofs.size, np.int64)
-    data = np.empty(max(1, dofs.size * min(n, 2 * half + 8 * u + 1)))
+    data = np.empty(max(1, dofs.size * min(n, 32 * u + 1)))  # grown as needed
     used = 0
     for r in range(dofs.size):
         d = dofs[r]
@@ -417,7 +380,7 @@ def _inverse_rows(F, reach, dofs, half):
                 y[i + k] -= F[i, k] * yi
             peak = max(peak, abs(yi))
             quiet = quiet + 1 if abs(yi) <= ROW_CUTOFF * peak else 0
-            if quiet > u and i >= d + half:
+            if quiet > u:
                 end = i + 1
                 break
         y[end:end + u] = 0.0
@@ -429,7 +392,7 @@ def _inverse_rows(F, reach, dofs, half):
             y[i] = s * F[i, 0]
             peak = max(peak, abs(y[i]))
             quiet = quiet + 1 if abs(y[i]) <= ROW_CUTOFF * peak else 0
-            if quiet > u and i <= d - half:
+            if quiet > u and i <= d:  # (past the row's peak, which is at d)
                 first = i
                 break
         if used + end - first > data.size:
@@ -505,7 +468,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     hM, hC = np.zeros(n), np.zeros(n)
     r_v, w_v, x_v = np.zeros(n_v), np.zeros(n_v), np.zeros(n_v)  # x_v: the vehicles at t + τΔt
     u_band = cb.shape[1] - 1
-    y_free, x_free, y_contact = np.zeros(n_s + u_band), np.zeros(n_s + u_band), np.zeros(n_s + u_band)
+    x_free, x_contact = np.zeros(n_s + u_band), np.zeros(n_s)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
     hz = np.zeros(W, dtype=np.int64)  # the wheels on Hertz springs
     n_hz = 0
@@ -529,24 +492,15 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
         t_eq = t0 + (k + c[1]) * c[0]
         x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
         wheel_shapes(x_lead, offset, l, n_el, shapes, element)
-        y_free[:n_s] = 0.0
+        x_free[:n_s] = 0.0
         for h in range(W):  # bare axle forces: P_h on the rail
             if wheelset[h] < 0 and element[h] >= 0:
-                _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], y_free)
-        first = n_s  # the first structure DOF under a wheel on Hertz springs
-        for i in range(n_hz):
-            if element[hz[i]] >= 0:
-                for q in range(4):
-                    if running_dofs[element[hz[i]], q] >= 0:
-                        first = min(first, running_dofs[element[hz[i]], q])
-        # x_s = A_ss0⁻¹ (r_s + Σ N_jᵀ R_j) in two passes and two part-passes: y_free = U⁻ᵀ r_s (r_s = M hM + C hC
-        # + the axle forces, each row made as the forward pass reaches it); the free structure x_free = U⁻¹ y_free
-        # on the rows from ``first`` (all the compressions need); after Newton, y_contact = U⁻ᵀ Σ N_jᵀ R_j from
-        # ``first`` (the rows before it are zero) and x_s = U⁻¹ (y_free + y_contact), each row advanced in time
-        # as the backward pass makes it
-        _rhs_forward(MC_csr[0], MC_csr[1], MC_csr[2], MC_csr[3], hM, hC, cb, reach, y_free)
-        x_free[first:n_s] = y_free[first:n_s]
-        _backward(cb, reach, x_free, first)
+                _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], x_free)
+        # the free structure x_free = A_ss0⁻¹ r_s (r_s = M hM + C hC + the axle forces, each row made as the forward
+        # pass reaches it), each row advanced in time as the backward pass makes it; after Newton, the contact
+        # forces' part Σ_j R_j A_ss0⁻¹ N_jᵀ from the table's rows over their windows, added as a correction
+        _rhs_forward(MC_csr[0], MC_csr[1], MC_csr[2], MC_csr[3], hM, hC, cb, reach, x_free)
+        _backward_advance(cb, reach, x_free, c, u, v, a, hM, hC)
         if n_v > 0:
             _block_product(Mv, hM[n_s:], r_v)
             _block_product(Cv, hC[n_s:], w_v)
@@ -607,14 +561,16 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
                 break
         if not converged:
             failed += 1
-        y_contact[first:n_s] = 0.0
+        span_lo, span_hi = n_s, 0  # x_contact = Σ_j R_j A_ss0⁻¹ N_jᵀ over [span_lo, span_hi)
         for i in range(n_hz):
             h = hz[i]
-            if element[h] >= 0:
-                _scatter_dofs(R[i], shapes[h, 0], running_dofs[element[h]], y_contact)
-        _forward(cb, reach, y_contact, first)
-        y_free[first:n_s] += y_contact[first:n_s]
-        _backward_advance(cb, reach, y_free, c, u, v, a, hM, hC)
+            if element[h] >= 0 and R[i] != 0.0:
+                lo_i, hi_i = _add_influence(data, start, lo, length, run_index, running_dofs[element[h]],
+                                            shapes[h, 0], R[i], x_contact)
+                span_lo, span_hi = min(span_lo, lo_i), max(span_hi, hi_i)
+        for i in range(span_lo, span_hi):
+            correct_at(c, u, v, a, hM, hC, i, x_contact[i])
+            x_contact[i] = 0.0
         for i in range(n_hz):
             h = hz[i]
             b = wheel_block[h]
@@ -651,7 +607,7 @@ def running_table(model: Model, F: np.ndarray, reach: np.ndarray) -> tuple:
     running = np.unique(model.running_dofs[model.running_dofs >= 0])
     if model.vehicles.n_dof == 0:
         running = running[:0]
-    return inverse_rows(F, reach, running, table_reach(model))
+    return inverse_rows(F, reach, running)
 
 
 def vehicle_inverse(model: Model, c0: float, c1: float) -> np.ndarray:

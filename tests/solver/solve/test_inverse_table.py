@@ -1,6 +1,6 @@
 """The table of A_ss0⁻¹ rows the Woodbury kernels read (solver.solve.woodbury.inverse_rows): its windows hold the
-rows to rounding, cover every pair of DOFs two wheels can be on at one instant, and stay short on a long bridge
-(the memory and time of the table grow with the window, not with the model)."""
+rows to rounding (the zeros read outside them included) and stay short on a long bridge (the memory and time
+of the table grow with the window, not with the model)."""
 
 import copy
 
@@ -10,7 +10,6 @@ import scipy.sparse.linalg as spla
 from conftest import case_dict
 
 from solver import build_model, parse_case
-from solver.model.kinematics import wheel_shapes
 from solver.solve.integrators import StepRule
 from solver.solve.woodbury import banded_factor, profile_reach, running_table
 from solver.sweep import time_grid
@@ -46,8 +45,10 @@ def example(spans: int = 3, default_model: bool = False) -> dict:
     return d
 
 
-@pytest.mark.parametrize("default_model, speed", [(False, 20.0), (False, 200.0), (True, 150.0)])
+@pytest.mark.parametrize("default_model, speed", [(False, 20.0), (False, 200.0), (True, 20.0), (True, 150.0)])
 def test_the_windows_hold_the_rows_of_the_inverse_to_rounding(default_model, speed):
+    """Every column of a row: inside its window the tabulated entry, outside it the zero the kernels read (the
+    flexibility of two wheels far apart, a wheel's influence far from it)."""
     model = build_model(parse_case(example(default_model=default_model)))
     A = effective_matrix(model, speed)
     table = table_of(model, A)
@@ -60,25 +61,9 @@ def test_the_windows_hold_the_rows_of_the_inverse_to_rounding(default_model, spe
         assert np.abs(row_of(table, dof, model.n_structure) - exact[k]).max() <= 1e-13 * np.abs(exact[k]).max()
 
 
-def test_every_pair_of_wheel_dofs_lies_inside_the_windows():
-    """Default model (Hertz blocks): at positions over the whole passage, each wheel's DOFs are inside the window
-    of every other wheel's rows — a window cut short would read zeros where A_ss0⁻¹ is not zero."""
-    model = build_model(parse_case(example(default_model=True)))
-    table = table_of(model, effective_matrix(model, 104.0))
-    _, _, lo, length, run_index = table
-    W = model.vehicles.n_wheels
-    shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
-    for x_lead in np.linspace(0.0, model.passage_length, 97):
-        wheel_shapes(x_lead, model.running_offset, model.l_run, model.running_dofs.shape[0], shapes, element)
-        dofs = np.concatenate([model.running_dofs[e] for e in element if e >= 0])
-        dofs = dofs[dofs >= 0]
-        rows = run_index[dofs]
-        assert np.all(lo[rows] <= dofs.min()) and np.all(lo[rows] + length[rows] > dofs.max()), x_lead
-
-
 def test_on_a_long_bridge_the_table_is_a_band_not_a_square():
-    """54 spans of 30 m (4361 DOF, paper preset) at 200 m/s: the rows reach the train's length and their decay,
-    a small part of the 1.6 km model."""
+    """54 spans of 30 m (4361 DOF, paper preset) at 200 m/s: the rows reach as far as they decay, a small part of
+    the 1.6 km model."""
     model = build_model(parse_case(example(spans=54)))
     data, start, lo, length, run_index = table_of(model, effective_matrix(model, 200.0))
     assert length.max() < model.n_structure / 4, (length.max(), model.n_structure)
