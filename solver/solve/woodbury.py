@@ -36,7 +36,11 @@ the free compressions δ⁰_h = δ0_h + x_v⁰[w_h] − N_h x_s⁰ − r_h, and 
 (the first term from 4 × 4 blocks of the tabulated rows at the DOFs of each pair of wheels, read again only
 for the pairs of a wheel that has moved to another element; the second within a vehicle) the compressions solve
 δ + G R(δ) = δ⁰ — Newton on W unknowns, J = I + G diag(dR/dδ), until no force changes by more than
-1e-10 of the largest P_h; then x_s = x_s⁰ + Σ_j R_j A_ss0⁻¹N_jᵀ and x_v = x_v⁰ − Σ_j R_j A_vv⁻¹ e_w,j.
+1e-10 of the largest P_h; then x_s = x_s⁰ + Σ_j R_j A_ss0⁻¹N_jᵀ (the table's rows over their windows) and
+x_v = x_v⁰ − Σ_j R_j A_vv⁻¹ e_w,j.  The rail's continuation beyond the modelled track is solved only near the
+wheels (:func:`solved_rows`): far ahead of the train and far behind it the rail is at rest and keeps its state
+(every reported peak of Example 1 changes by less than 2e-10; the direct path solves every row, and the two
+agree to 1e-8, tests/solver/solve/test_paths_agree.py).
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
+from solver.case.size import rail_beta
 from solver.model import Model
 from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
@@ -313,11 +318,12 @@ def profile_reach(F: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _rhs_forward(indptr, indices, M_data, C_data, hM, hC, F, reach, y) -> None:
-    """Uᵀ y = r in place, r = y + M hM + C hC (M, C of :func:`paired_csr`), by rows of U over each row's profile
-    (``reach``): y_i is final, then pushed into the next reach[i] entries.  Row i of the products is made when
-    the pass reaches it: the products do not wait on the pass's chain, so the two overlap."""
-    for i in range(F.shape[0]):
+def _rhs_forward(indptr, indices, M_data, C_data, hM, hC, F, reach, y, lo, hi) -> None:
+    """Uᵀ y = r in place on rows [lo, hi) (the rows before lo taken as zero), r = y + M hM + C hC (M, C of
+    :func:`paired_csr`), by rows of U over each row's profile (``reach``): y_i is final, then pushed into the
+    next reach[i] entries.  Row i of the products is made when the pass reaches it: the products do not wait on
+    the pass's chain, so the two overlap."""
+    for i in range(lo, hi):
         s = 0.0
         for p in range(indptr[i], indptr[i + 1]):
             j = indices[p]
@@ -329,11 +335,12 @@ def _rhs_forward(indptr, indices, M_data, C_data, hM, hC, F, reach, y) -> None:
 
 
 @njit(cache=True, nogil=True)
-def _backward_advance(F, reach, y, c, u, v, a, hM, hC) -> None:
-    """U x = y in place over each row's profile, rows n − 1 down to 0, each row's solution (its u at t + τΔt) then
-    advancing that DOF's u, u̇, ü to t + Δt and making its history terms hM, hC for the next step (off the
-    pass's chain, so they overlap)."""
-    for i in range(F.shape[0] - 1, -1, -1):
+def _backward_advance(F, reach, y, c, u, v, a, hM, hC, lo, hi) -> None:
+    """U x = y in place over each row's profile, rows hi − 1 down to lo (the solution after hi taken as zero),
+    each row's solution (its u at t + τΔt) then advancing that DOF's u, u̇, ü to t + Δt and making its history
+    terms hM, hC for the next step (off the pass's chain, so they overlap)."""
+    y[hi:hi + F.shape[1] - 1] = 0.0
+    for i in range(hi - 1, lo - 1, -1):
         s = y[i]
         for k in range(1, reach[i] + 1):
             s -= F[i, k] * y[i + k]
@@ -453,12 +460,14 @@ def _block_product(blocks, x, out):
 
 
 @njit(cache=True, nogil=True)
-def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr, cb, reach, table,
+def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr, cb, reach, table, solved,
                  Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0,
                  keep, r_rec, U, V, A, R_rec):
     """The step loop with Hertz contact (module docstring): u, u̇, ü of the DOFs ``keep`` at every step into
     U, V, A, and the contact force of every wheel at every step (from the state then, r_rec the irregularity
-    under each wheel) into R_rec.  Returns the number of steps whose Newton iteration did not converge."""
+    under each wheel) into R_rec.  Each step solves the structure DOFs of :func:`solved_rows` (``solved``: its
+    arrays); the others keep their state.  Returns the number of steps whose Newton iteration did not
+    converge."""
     n = a0.size
     n_v = n - n_s
     nb = Mv.shape[1] if Mv.shape[0] > 0 else 1
@@ -481,6 +490,8 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     block_element = np.full(n_hz, -2, dtype=np.int64)  # the element each wheel's blocks were read at
     moved = np.zeros(n_hz, dtype=np.bool_)
     data, start, lo, length, run_index = table
+    element_lo, element_hi, track_lo, track_hi, behind, ahead = solved
+    row_lo, row_hi = 0, 0  # the rows solved: never again those left behind, always the modelled track's
     d_free, delta, R, kH = np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz)
     for i in range(n_hz):
         delta[i] = delta0[hz[i]]
@@ -492,15 +503,21 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
         t_eq = t0 + (k + c[1]) * c[0]
         x_lead = v0 * t_eq + 0.5 * accel * t_eq * t_eq
         wheel_shapes(x_lead, offset, l, n_el, shapes, element)
-        x_free[:n_s] = 0.0
+        e_lo, e_hi = track_lo, track_hi
+        for h in range(W):
+            if element[h] >= 0:
+                e_lo, e_hi = min(e_lo, element[h] - behind), max(e_hi, element[h] + ahead)
+        row_lo = max(row_lo, element_lo[max(e_lo, 0)])
+        row_hi = max(row_hi, element_hi[min(e_hi, n_el - 1)] + 1)
+        x_free[row_lo:row_hi + u_band] = 0.0
         for h in range(W):  # bare axle forces: P_h on the rail
             if wheelset[h] < 0 and element[h] >= 0:
                 _scatter_dofs(load[h], shapes[h, 0], running_dofs[element[h]], x_free)
         # the free structure x_free = A_ss0⁻¹ r_s (r_s = M hM + C hC + the axle forces, each row made as the forward
         # pass reaches it), each row advanced in time as the backward pass makes it; after Newton, the contact
         # forces' part Σ_j R_j A_ss0⁻¹ N_jᵀ from the table's rows over their windows, added as a correction
-        _rhs_forward(MC_csr[0], MC_csr[1], MC_csr[2], MC_csr[3], hM, hC, cb, reach, x_free)
-        _backward_advance(cb, reach, x_free, c, u, v, a, hM, hC)
+        _rhs_forward(MC_csr[0], MC_csr[1], MC_csr[2], MC_csr[3], hM, hC, cb, reach, x_free, row_lo, row_hi)
+        _backward_advance(cb, reach, x_free, c, u, v, a, hM, hC, row_lo, row_hi)
         if n_v > 0:
             _block_product(Mv, hM[n_s:], r_v)
             _block_product(Cv, hC[n_s:], w_v)
@@ -568,9 +585,9 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
                 lo_i, hi_i = _add_influence(data, start, lo, length, run_index, running_dofs[element[h]],
                                             shapes[h, 0], R[i], x_contact)
                 span_lo, span_hi = min(span_lo, lo_i), max(span_hi, hi_i)
-        for i in range(span_lo, span_hi):
+        for i in range(max(span_lo, row_lo), min(span_hi, row_hi)):
             correct_at(c, u, v, a, hM, hC, i, x_contact[i])
-            x_contact[i] = 0.0
+        x_contact[span_lo:span_hi] = 0.0
         for i in range(n_hz):
             h = hz[i]
             b = wheel_block[h]
@@ -599,6 +616,45 @@ def _record(u, v, a, keep, t, v0, accel, offset, l, running_dofs, n_s, wheelset,
         if element[h] >= 0:
             d -= _dot_dofs(shapes[h, 0], running_dofs[element[h]], u)
         R[h] = hertz_force(d, G[h])
+
+
+#: The rail's continuation is left at rest where a wheel's effect on it has decayed by e^−QUIET_DECAY (< 1e-13).
+QUIET_DECAY = 30.0
+
+
+def solved_rows(model: Model, speed: float) -> tuple:
+    """Which structure rows the Hertz kernel solves at a step, at most ``speed`` [m/s]: those of the modelled
+    track always; on the rail's continuation (the rail on its bed over rigid ground, beyond the modelled track)
+    only those within ``ahead`` running elements in front of the leading wheel and ``behind`` behind the last
+    one.  Beyond, the continuation is at rest and keeps its state:
+
+    * ahead, a wheel's deflection of the rail decays as e^−β x, β = β_r √(1 − (v/v_cr)²) (the rail on its bed,
+      v_cr = (4 k_rb E_r I_r / m_r²)^¼), so ahead = QUIET_DECAY/β;
+    * behind, the wake of the passage decays in time at c_rb/(2 m_r) (the rail's own damping left out), so
+      behind = max(ahead, v · QUIET_DECAY · 2 m_r / c_rb).
+
+    (e^−30 ≈ 1e-13; the waves the wheels' crossing of rail nodes sends along the rail above its cut-off
+    frequency travel further, and what is cut of them moves Example 1's peaks by less than 2e-10.)  Without a
+    bed, without its damping or from 0.9 v_cr every row is solved.  Returns the kernel's arrays
+    (lowest and highest structure DOF of each running element, the modelled track's first and last running
+    element, behind, ahead)."""
+    d = np.where(model.running_dofs >= 0, model.running_dofs, -1)
+    element_hi = d.max(axis=1)
+    element_lo = np.where(model.running_dofs >= 0, model.running_dofs, np.iinfo(np.int64).max).min(axis=1)
+    n_el = d.shape[0]
+    first = int(round(-model.running_start / model.l_run))
+    last = min(n_el - 1, first + int(round(model.case.model_length / model.l_run)) - 1)
+    track = model.case.track
+    beta = rail_beta(model.case)
+    behind = ahead = n_el
+    if track is not None and beta > 0 and track.bed.damping > 0:
+        m_r = track.rail.mass_per_length
+        v_cr = (4 * track.bed.stiffness * track.rail.E * track.rail.I / m_r ** 2) ** 0.25
+        if speed < 0.9 * v_cr:
+            ahead_m = QUIET_DECAY / (beta * np.sqrt(1 - (speed / v_cr) ** 2))
+            behind_m = max(ahead_m, speed * QUIET_DECAY * 2 * m_r / track.bed.damping)
+            ahead, behind = (int(np.ceil(x / model.l_run)) for x in (ahead_m, behind_m))
+    return element_lo, element_hi, first, last, behind, ahead
 
 
 def running_table(model: Model, F: np.ndarray, reach: np.ndarray) -> tuple:
@@ -712,7 +768,8 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
         irregularity(motion.position(t_rec)[:, None] + veh.offset[None, :])[0], (n_all + 1, veh.n_wheels)))
     G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
     failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
-                          model.n_structure, MC_csr, F, reach, table, veh.blocks_M,
+                          model.n_structure, MC_csr, F, reach, table,
+                          solved_rows(model, max(motion.speed(t0), motion.speed(t0 + n_all * rule.dt))), veh.blocks_M,
                           veh.blocks_C, Av_inv,
                           veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
                           TOLERANCE * veh.load.max(), u0, v0, a0, keep, r_rec, history.U, history.V, history.A,

@@ -13,6 +13,7 @@ from conftest import CASES, case_dict
 
 from solver import build_model, parse_case, solve_speed
 from solver.model.irregularity import sinusoid, smooth
+from solver.solve.woodbury import solved_rows
 
 SPEEDS = (50.0, 100.0)
 TIME_STEPS = 400
@@ -152,3 +153,31 @@ def test_zero_irregularity_is_exactly_smooth(path):
     smooth_result = solve_speed(model, 80.0, path)
     assert solve_speed(model, 80.0, path, sinusoid(0.0, 10.0)) == smooth_result
     assert solve_speed(model, 80.0, path, sinusoid(1e-3, 10.0)) != smooth_result  # and a real one is not ignored
+
+
+def test_the_hertz_variants_leave_the_quiet_continuation_out():
+    """The Hertz kernel solves the rail's continuation only near the wheels (woodbury.solved_rows); the direct
+    path solves every row, so the variants above check that what is left out changes no peak beyond 1e-8.  Here:
+    that they do leave rows out, at the start (ahead of the train) and at the end (behind it), with the margins
+    of the rule: 30/β ahead, β = β_r √(1 − (v/v_cr)²), and max(that, v · 30 · 2 m_r / c_rb) behind."""
+    model = build_model(parse_case(VARIANTS["hertz-full-track-newmark"][0]))
+    element_lo, element_hi, first, last, behind, ahead = solved_rows(model, SPEEDS[1])
+    track = model.case.track
+    beta = (track.bed.stiffness / (4 * track.rail.E * track.rail.I)) ** 0.25
+    v_cr = (4 * track.bed.stiffness * track.rail.E * track.rail.I / track.rail.mass_per_length ** 2) ** 0.25
+    expected_ahead = 30 / (beta * math.sqrt(1 - (SPEEDS[1] / v_cr) ** 2))
+    expected_behind = max(expected_ahead, SPEEDS[1] * 30 * 2 * track.rail.mass_per_length / track.bed.damping)
+    assert ahead == math.ceil(expected_ahead / model.l_run) and behind == math.ceil(expected_behind / model.l_run)
+    n_el = element_lo.size
+    start, end = ((model.running_offset + x_lead) / model.l_run for x_lead in (0.0, model.passage_length))
+    assert start.max() + ahead < n_el - 1  # at the start the continuation far ahead of the train is left out
+    assert end.min() - behind > 0  # and at the end the continuation far behind it
+    assert 0 < first <= last < n_el - 1 and element_lo[first] < element_hi[last]  # the modelled track always in
+
+
+def test_no_continuation_row_is_left_out_without_bed_damping():
+    case = copy.deepcopy(VARIANTS["hertz-full-track-newmark"][0])
+    case["track"]["bed"]["damping"] = 0.0
+    model = build_model(parse_case(case))
+    *_, behind, ahead = solved_rows(model, SPEEDS[1])
+    assert behind == ahead == model.running_dofs.shape[0]
