@@ -92,17 +92,15 @@ def advance_at(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, i: in
     a[i] = a1
 
 
-@njit(cache=True, inline="always")
-def correct_at(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, hM: np.ndarray, hC: np.ndarray, i: int,
-               du_eq: float) -> None:
-    """Correct the state :func:`advance_at` made for DOF i, and its history terms, for a change ``du_eq`` of the
-    solution it was given (the step is linear in u_eq: ∂ü₁/∂u_eq = c0/τ, u̇₁ and u₁ follow by γΔt and βΔt²)."""
+@njit(cache=True)
+def correction_coefficients(c: np.ndarray) -> np.ndarray:
+    """How :func:`advance_at`'s new state and its history terms (:func:`history_at`) change with the solution
+    u_eq it was given (the step is linear in u_eq): [∂u₁, ∂u̇₁, ∂ü₁, ∂hM, ∂hC] per unit of u_eq, from
+    ∂ü₁/∂u_eq = c0/τ, ∂u̇₁ = γΔt ∂ü₁, ∂u₁ = βΔt² ∂ü₁."""
     dt, tau, beta, gamma = c[0], c[1], c[2], c[3]
-    da = c[4] * du_eq / tau
-    a[i] += da
-    v[i] += dt * gamma * da
-    u[i] += dt * dt * beta * da
-    history_at(c, u, v, a, hM, hC, i)
+    da = c[4] / tau
+    du, dv = dt * dt * beta * da, dt * gamma * da
+    return np.array([du, dv, da, c[4] * du + c[6] * dv + c[8] * da, c[5] * du + c[7] * dv + c[9] * da])
 
 
 @njit(cache=True)

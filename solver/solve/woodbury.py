@@ -56,7 +56,8 @@ from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
 from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, hertz_force, hertz_stiffness, initial_state
 from solver.solve.direct import rigid_start
-from solver.solve.integrators import StepRule, advance, advance_at, correct_at, history_at, history_vectors
+from solver.solve.integrators import (StepRule, advance, advance_at, correction_coefficients, history_at,
+                                      history_vectors)
 from solver.solve.states import StateHistory
 
 if TYPE_CHECKING:
@@ -491,6 +492,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     moved = np.zeros(n_hz, dtype=np.bool_)
     data, start, lo, length, run_index = table
     element_lo, element_hi, track_lo, track_hi, behind, ahead = solved
+    dx = correction_coefficients(c)  # the state and history terms per unit of x_contact
     row_lo, row_hi = 0, 0  # the rows solved: never again those left behind, always the modelled track's
     d_free, delta, R, kH = np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz)
     for i in range(n_hz):
@@ -585,8 +587,14 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
                 lo_i, hi_i = _add_influence(data, start, lo, length, run_index, running_dofs[element[h]],
                                             shapes[h, 0], R[i], x_contact)
                 span_lo, span_hi = min(span_lo, lo_i), max(span_hi, hi_i)
-        for i in range(max(span_lo, row_lo), min(span_hi, row_hi)):
-            correct_at(c, u, v, a, hM, hC, i, x_contact[i])
+        c_lo = max(span_lo, row_lo)
+        c_hi = max(min(span_hi, row_hi), c_lo)
+        x_c = x_contact[c_lo:c_hi]
+        _axpy(dx[0], x_c, u[c_lo:c_hi])
+        _axpy(dx[1], x_c, v[c_lo:c_hi])
+        _axpy(dx[2], x_c, a[c_lo:c_hi])
+        _axpy(dx[3], x_c, hM[c_lo:c_hi])
+        _axpy(dx[4], x_c, hC[c_lo:c_hi])
         x_contact[span_lo:span_hi] = 0.0
         for i in range(n_hz):
             h = hz[i]
