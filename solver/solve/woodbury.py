@@ -56,8 +56,7 @@ from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
 from solver.solve.contact import MAX_ITERATIONS, TOLERANCE, hertz_force, hertz_stiffness, initial_state
 from solver.solve.direct import rigid_start
-from solver.solve.integrators import (StepRule, advance, advance_at, correction_coefficients, history_at,
-                                      history_vectors)
+from solver.solve.integrators import StepRule, advance, advance_at, correction_coefficients, history_at, history_vectors
 from solver.solve.states import StateHistory
 
 if TYPE_CHECKING:
