@@ -86,7 +86,7 @@ def advance_at(c: np.ndarray, u: np.ndarray, v: np.ndarray, a: np.ndarray, i: in
     """Overwrite (u, v, a) of DOF i at t with its state at t + Δt from its solution ``u_eq`` at t + τΔt."""
     dt, tau, beta, gamma = c[0], c[1], c[2], c[3]
     a_eq = c[4] * (u_eq - u[i]) - c[6] * v[i] - c[8] * a[i]
-    a1 = a[i] + (a_eq - a[i]) / tau
+    a1 = a[i] + (a_eq - a[i]) * (1.0 / tau)  # (a multiplication: the reciprocal is hoisted out of the loops)
     u[i] = u[i] + dt * v[i] + dt * dt * ((0.5 - beta) * a[i] + beta * a1)
     v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * a1)
     a[i] = a1

@@ -317,36 +317,46 @@ def profile_reach(F: np.ndarray) -> np.ndarray:
     return np.where(nonzero.any(axis=1), last, 0).astype(np.int64)
 
 
-@njit(cache=True, nogil=True)
-def _rhs_forward(indptr, indices, M_data, C_data, hM, hC, F, reach, y, lo, hi) -> None:
+@njit(cache=True, nogil=True, fastmath={"contract"})
+def _rhs_forward(indptr, indices, M_data, C_data, hM, hC, S, reach, y, lo, hi) -> None:
     """Uᵀ y = r in place on rows [lo, hi) (the rows before lo taken as zero), r = y + M hM + C hC (M, C of
-    :func:`paired_csr`), by rows of U over each row's profile (``reach``): y_i is final, then pushed into the
-    next reach[i] entries.  Row i of the products is made when the pass reaches it: the products do not wait on
-    the pass's chain, so the two overlap."""
+    :func:`paired_csr`), with the scaled factor ``S`` of :func:`scaled_factor`: by rows of U over each row's
+    profile (``reach``), z_i = U_ii y_i is final and pushed into the next reach[i] entries, and z_i/U_ii² is
+    left for the backward pass.  Row i of the products is made when the pass reaches it: the products do not
+    wait on the pass's chain, so the two overlap."""
     for i in range(lo, hi):
         s = 0.0
         for p in range(indptr[i], indptr[i + 1]):
             j = indices[p]
             s += M_data[p] * hM[j] + C_data[p] * hC[j]
-        yi = (y[i] + s) * F[i, 0]
-        y[i] = yi
+        z = y[i] + s
         for k in range(1, reach[i] + 1):
-            y[i + k] -= F[i, k] * yi
+            y[i + k] -= S[i, k] * z
+        y[i] = z * S[i, 0]
 
 
-@njit(cache=True, nogil=True)
-def _backward_advance(F, reach, y, c, u, v, a, hM, hC, lo, hi) -> None:
-    """U x = y in place over each row's profile, rows hi − 1 down to lo (the solution after hi taken as zero),
-    each row's solution (its u at t + τΔt) then advancing that DOF's u, u̇, ü to t + Δt and making its history
-    terms hM, hC for the next step (off the pass's chain, so they overlap)."""
-    y[hi:hi + F.shape[1] - 1] = 0.0
+@njit(cache=True, nogil=True, fastmath={"contract"})
+def _backward_advance(S, reach, y, c, u, v, a, hM, hC, lo, hi) -> None:
+    """U x = y in place over each row's profile after :func:`_rhs_forward`, rows hi − 1 down to lo (the solution
+    after hi taken as zero), x_i = y_i − Σ_k S[i, k] x_{i+k} (the farthest first: x_{i+1}, which the row waits
+    for, comes last), each row's solution (its u at t + τΔt) then advancing that DOF's u, u̇, ü to t + Δt and
+    making its history terms hM, hC for the next step (off the pass's chain, so they overlap)."""
+    y[hi:hi + S.shape[1] - 1] = 0.0
     for i in range(hi - 1, lo - 1, -1):
-        s = y[i]
-        for k in range(1, reach[i] + 1):
-            s -= F[i, k] * y[i + k]
-        y[i] = s * F[i, 0]
+        s = 0.0
+        for k in range(reach[i], 0, -1):
+            s += S[i, k] * y[i + k]
+        y[i] -= s
         advance_at(c, u, v, a, i, y[i])
         history_at(c, u, v, a, hM, hC, i)
+
+
+def scaled_factor(F: np.ndarray) -> np.ndarray:
+    """The row-stored factor of :func:`banded_factor` scaled for the Hertz kernel's passes: S[i, k] =
+    U[i, i + k]/U[i, i] (k ≥ 1) and S[i, 0] = 1/U[i, i]², so that neither pass multiplies on its chain."""
+    S = F * F[:, :1]
+    S[:, 0] = F[:, 0] ** 2
+    return S
 
 
 #: A row of A_ss0⁻¹ is kept out to where its entries have fallen below ROW_CUTOFF of its largest: beyond, the
@@ -775,7 +785,7 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
         irregularity(motion.position(t_rec)[:, None] + veh.offset[None, :])[0], (n_all + 1, veh.n_wheels)))
     G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
     failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
-                          model.n_structure, MC_csr, F, reach, table,
+                          model.n_structure, MC_csr, scaled_factor(F), reach, table,
                           solved_rows(model, max(motion.speed(t0), motion.speed(t0 + n_all * rule.dt))), veh.blocks_M,
                           veh.blocks_C, Av_inv,
                           veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
