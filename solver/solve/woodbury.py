@@ -436,8 +436,10 @@ def paired_csr(X: sp.spmatrix, Y: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, 
 @njit(cache=True)
 def _table_block(data, start, lo, length, run_index, d_i, d_j, out):
     """out[p, q] = A_ss0⁻¹[d_i[p], d_j[q]] from the table of :func:`inverse_rows` (its arrays; the rows at d_j,
-    read at the columns d_i; zero at fixed DOFs and outside a row's window)."""
+    read at the columns d_i; zero at fixed DOFs and outside a row's window).  Returns whether any entry was
+    inside a window (two wheels far apart: none, and their flexibility is zero)."""
     out[:, :] = 0.0
+    inside = False
     for q in range(4):
         if d_j[q] >= 0:
             r = run_index[d_j[q]]
@@ -445,6 +447,8 @@ def _table_block(data, start, lo, length, run_index, d_i, d_j, out):
                 k = d_i[p] - lo[r]
                 if d_i[p] >= 0 and 0 <= k < length[r]:
                     out[p, q] = data[start[r] + k]
+                    inside = True
+    return inside
 
 
 @njit(cache=True)
@@ -499,6 +503,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     blocks = np.zeros((n_hz, n_hz, 4, 4))  # A_ss0⁻¹ at the DOFs of wheels i, j: refreshed as a wheel changes element
     block_element = np.full(n_hz, -2, dtype=np.int64)  # the element each wheel's blocks were read at
     moved = np.zeros(n_hz, dtype=np.bool_)
+    coupled = np.zeros((n_hz, n_hz), dtype=np.bool_)  # blocks[i, j] has an entry inside the table's windows
     data, start, lo, length, run_index = table
     element_lo, element_hi, track_lo, track_hi, behind, ahead = solved
     dx = correction_coefficients(c)  # the state and history terms per unit of x_contact
@@ -551,20 +556,21 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
                 continue
             for i in range(n_hz):
                 if element[hz[i]] >= 0 and (i >= j or not moved[i]):
-                    _table_block(data, start, lo, length, run_index, running_dofs[element[hz[i]]],
-                                 running_dofs[element[hz[j]]], blocks[i, j])
+                    coupled[i, j] = coupled[j, i] = _table_block(data, start, lo, length, run_index,
+                                                                 running_dofs[element[hz[i]]],
+                                                                 running_dofs[element[hz[j]]], blocks[i, j])
                     blocks[j, i] = blocks[i, j].T
-        for j in range(n_hz):
+        for j in range(n_hz):  # G is symmetric (A_ss0⁻¹ and A_vv⁻¹ are): its lower triangle, mirrored
             hj = hz[j]
-            for i in range(n_hz):
+            for i in range(j, n_hz):
                 h = hz[i]
                 g = 0.0
-                if element[h] >= 0 and element[hj] >= 0:
+                if element[h] >= 0 and element[hj] >= 0 and coupled[i, j]:
                     g = _block_entry(shapes[h, 0], shapes[hj, 0], blocks[i, j])
                 b = wheel_block[h]
-                if wheel_block[hz[j]] == b:
-                    g += Av_inv[b, wheelset[h] - nb * b, wheelset[hz[j]] - nb * b]
-                Gf[i, j] = g
+                if wheel_block[hj] == b:
+                    g += Av_inv[b, wheelset[h] - nb * b, wheelset[hj] - nb * b]
+                Gf[i, j] = Gf[j, i] = g
         converged = False
         for _ in range(MAX_ITERATIONS):  # Newton on δ + G R(δ) = δ⁰
             for i in range(n_hz):
