@@ -61,7 +61,9 @@ def run_once(tree: Path, args: list[str]) -> dict:
     """Wall time [s] and peak RSS [MB] of ``python -m ttbi.cli ARGS`` run from source tree ``tree``."""
     with tempfile.TemporaryDirectory() as out:
         argv = [sys.executable, "-m", "ttbi.cli", *(a.replace("{out}", out) for a in args)]
-        env = {**os.environ, "PYTHONPATH": str(tree)}
+        # Python's own bytecode cache, as a user's shell has it (a sandbox's PYTHONDONTWRITEBYTECODE would make
+        # every run compile the project's modules again)
+        env = {**{k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}, "PYTHONPATH": str(tree)}
         start = time.perf_counter()
         proc = subprocess.Popen(argv, cwd=tree, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         _, status, usage = os.wait4(proc.pid, 0)
@@ -109,7 +111,7 @@ def main() -> None:
                                     "when": datetime.now(UTC).isoformat(timespec="seconds")}
         line = "  ".join(f"{tree} {f['median_s']:.3f} s (CPU {f['median_cpu_s']:.2f} s, {f['max_rss_mb']:.0f} MB)"
                          for tree, f in figures.items())
-        print(f"{name:9s} {line}" + (f"  ratio {ratio:.2f}" if ratio else "") + f"  [load {load:.1f}]")
+        print(f"{name:9s} {line}" + (f"  ratio {ratio:.2f}" if ratio else "") + f"  [load {load:.1f}]", flush=True)
     report["cores"] = os.cpu_count()
     report["baseline"] = str(args.baseline) if args.baseline else None
     if not args.no_write:
