@@ -13,6 +13,7 @@ from conftest import CASES, case_dict
 
 from solver import build_model, parse_case, solve_speed
 from solver.model.irregularity import sinusoid, smooth
+from solver.solve import woodbury
 from solver.solve.woodbury import solved_rows
 
 SPEEDS = (50.0, 100.0)
@@ -181,3 +182,23 @@ def test_no_continuation_row_is_left_out_without_bed_damping():
     model = build_model(parse_case(case))
     *_, behind, ahead = solved_rows(model, SPEEDS[1])
     assert behind == ahead == model.running_dofs.shape[0]
+
+
+def test_leaving_the_quiet_continuation_out_changes_no_peak_of_example_1(monkeypatch):
+    """Example 1 with the default model at its own steps (4984 at 150 m/s, the train of five vehicles on 114 m
+    of continuation at the start): every peak with the quiet continuation left out is within 1e-9 of the one
+    solved on every row (measured: 1.4e-10 at most over 10–200 m/s, docs/theory.md)."""
+    case = copy.deepcopy(case_dict("lou2007-ex1-full"))
+    case.pop("preset")
+    model = build_model(parse_case(case))
+    fast = peaks(solve_speed(model, 150.0))
+    every_row = solved_rows(model, 150.0)
+    assert every_row[4] < model.running_dofs.shape[0]  # the rule leaves rows out here
+    n_el = model.running_dofs.shape[0]
+    monkeypatch.setattr(woodbury, "solved_rows", lambda model, speed: (*every_row[:4], n_el, n_el))
+    full = peaks(solve_speed(model, 150.0))
+    assert fast.keys() == full.keys()
+    for quantity in full:
+        for key, value in full[quantity].items():
+            if value is not None:
+                assert abs(fast[quantity][key] - value) <= 1e-9 * abs(value), (quantity, key)
