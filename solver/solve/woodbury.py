@@ -318,18 +318,19 @@ def profile_reach(F: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"})
-def _rhs_forward(indptr, indices, M_data, C_data, hM, hC, S, reach, y, lo, hi) -> None:
-    """Uᵀ y = r in place on rows [lo, hi) (the rows before lo taken as zero), r = y + M hM + C hC (M, C of
-    :func:`paired_csr`), with the scaled factor ``S`` of :func:`scaled_factor`: by rows of U over each row's
-    profile (``reach``), z_i = U_ii y_i is final and pushed into the next reach[i] entries, and z_i/U_ii² is
-    left for the backward pass.  Row i of the products is made when the pass reaches it: the products do not
-    wait on the pass's chain, so the two overlap."""
+def _rhs_forward(indptr, indices, MC, H, S, reach, y, lo, hi) -> None:
+    """Uᵀ y = r in place on rows [lo, hi) (the rows before lo taken as zero), r = y + M hM + C hC (M, C side by
+    side in ``MC``, hM, hC in ``H``: :func:`paired_csr`), with the scaled factor ``S`` of :func:`scaled_factor`:
+    by rows of U over each row's profile (``reach``), z_i = U_ii y_i is final and pushed into the next reach[i]
+    entries, and z_i/U_ii² is left for the backward pass.  Row i of the products is made when the pass reaches
+    it: the products do not wait on the pass's chain, so the two overlap."""
     for i in range(lo, hi):
-        s = 0.0
+        s_M, s_C = 0.0, 0.0
         for p in range(indptr[i], indptr[i + 1]):
             j = indices[p]
-            s += M_data[p] * hM[j] + C_data[p] * hC[j]
-        z = y[i] + s
+            s_M += MC[p, 0] * H[j, 0]
+            s_C += MC[p, 1] * H[j, 1]
+        z = y[i] + (s_M + s_C)
         for k in range(1, reach[i] + 1):
             y[i + k] -= S[i, k] * z
         y[i] = z * S[i, 0]
@@ -423,14 +424,15 @@ def _inverse_rows(F, reach, dofs):
     return data[:used].copy(), start, lo, length
 
 
-def paired_csr(X: sp.spmatrix, Y: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """X and Y on the union of their sparsity patterns, for :func:`_rhs_forward`: (indptr, indices, X's
-    values, Y's values), zeros where one of them has none."""
+def paired_csr(X: sp.spmatrix, Y: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """X and Y on the union of their sparsity patterns, for :func:`_rhs_forward`: (indptr, indices, values) with
+    values[p] = (X's, Y's) side by side (zeros where one of them has none), as the kernel keeps the vectors they
+    multiply (one cache line brings both)."""
     pattern = (abs(X) + abs(Y)).tocsr()
     pattern.sort_indices()
     rows = np.repeat(np.arange(pattern.shape[0]), np.diff(pattern.indptr))
-    values = (np.asarray(Z.tocsr()[rows, pattern.indices]).ravel() for Z in (X, Y))
-    return (pattern.indptr.astype(np.int64), pattern.indices.astype(np.int64), *values)
+    values = np.stack([np.asarray(Z.tocsr()[rows, pattern.indices]).ravel() for Z in (X, Y)], axis=1)
+    return pattern.indptr.astype(np.int64), pattern.indices.astype(np.int64), values
 
 
 @njit(cache=True)
@@ -488,7 +490,8 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     W = offset.size
     n_el = running_dofs.shape[0]
     u, v, a = u0.copy(), v0s.copy(), a0.copy()
-    hM, hC = np.zeros(n), np.zeros(n)
+    H = np.zeros((n, 2))  # the history terms hM, hC side by side (:func:`_rhs_forward`)
+    hM, hC = H[:, 0], H[:, 1]
     r_v, w_v, x_v = np.zeros(n_v), np.zeros(n_v), np.zeros(n_v)  # x_v: the vehicles at t + τΔt
     u_band = cb.shape[1] - 1
     x_free, x_contact = np.zeros(n_s + u_band), np.zeros(n_s)
@@ -532,7 +535,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
         # the free structure x_free = A_ss0⁻¹ r_s (r_s = M hM + C hC + the axle forces, each row made as the forward
         # pass reaches it), each row advanced in time as the backward pass makes it; after Newton, the contact
         # forces' part Σ_j R_j A_ss0⁻¹ N_jᵀ from the table's rows over their windows, added as a correction
-        _rhs_forward(MC_csr[0], MC_csr[1], MC_csr[2], MC_csr[3], hM, hC, cb, reach, x_free, row_lo, row_hi)
+        _rhs_forward(MC_csr[0], MC_csr[1], MC_csr[2], H, cb, reach, x_free, row_lo, row_hi)
         _backward_advance(cb, reach, x_free, c, u, v, a, hM, hC, row_lo, row_hi)
         if n_v > 0:
             _block_product(Mv, hM[n_s:], r_v)
