@@ -476,14 +476,14 @@ def _block_product(blocks, x, out):
 
 
 @njit(cache=True, nogil=True)
-def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr, cb, reach, table, solved,
+def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr, S, reach, table, solved,
                  Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0,
                  keep, r_rec, U, V, A, R_rec):
     """The step loop with Hertz contact (module docstring): u, u̇, ü of the DOFs ``keep`` at every step into
     U, V, A, and the contact force of every wheel at every step (from the state then, r_rec the irregularity
-    under each wheel) into R_rec.  Each step solves the structure DOFs of :func:`solved_rows` (``solved``: its
-    arrays); the others keep their state.  Returns the number of steps whose Newton iteration did not
-    converge."""
+    under each wheel) into R_rec.  ``S`` is A_ss0's scaled factor (:func:`scaled_factor`).  Each step solves
+    the structure DOFs of :func:`solved_rows` (``solved``: its arrays); the others keep their state.  Returns
+    the number of steps whose Newton iteration did not converge."""
     n = a0.size
     n_v = n - n_s
     nb = Mv.shape[1] if Mv.shape[0] > 0 else 1
@@ -493,7 +493,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     H = np.zeros((n, 2))  # the history terms hM, hC side by side (:func:`_rhs_forward`)
     hM, hC = H[:, 0], H[:, 1]
     r_v, w_v, x_v = np.zeros(n_v), np.zeros(n_v), np.zeros(n_v)  # x_v: the vehicles at t + τΔt
-    u_band = cb.shape[1] - 1
+    u_band = S.shape[1] - 1
     x_free, x_contact = np.zeros(n_s + u_band), np.zeros(n_s)
     shapes, element = np.zeros((W, 3, 4)), np.zeros(W, dtype=np.int64)
     hz = np.zeros(W, dtype=np.int64)  # the wheels on Hertz springs
@@ -535,8 +535,8 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
         # the free structure x_free = A_ss0⁻¹ r_s (r_s = M hM + C hC + the axle forces, each row made as the forward
         # pass reaches it), each row advanced in time as the backward pass makes it; after Newton, the contact
         # forces' part Σ_j R_j A_ss0⁻¹ N_jᵀ from the table's rows over their windows, added as a correction
-        _rhs_forward(MC_csr[0], MC_csr[1], MC_csr[2], H, cb, reach, x_free, row_lo, row_hi)
-        _backward_advance(cb, reach, x_free, c, u, v, a, hM, hC, row_lo, row_hi)
+        _rhs_forward(MC_csr[0], MC_csr[1], MC_csr[2], H, S, reach, x_free, row_lo, row_hi)
+        _backward_advance(S, reach, x_free, c, u, v, a, hM, hC, row_lo, row_hi)
         if n_v > 0:
             _block_product(Mv, hM[n_s:], r_v)
             _block_product(Cv, hC[n_s:], w_v)
@@ -664,10 +664,9 @@ def solved_rows(model: Model, speed: float) -> tuple:
     bed, without its damping or from 0.9 v_cr every row is solved.  Returns the kernel's arrays
     (lowest and highest structure DOF of each running element, the modelled track's first and last running
     element, behind, ahead)."""
-    d = np.where(model.running_dofs >= 0, model.running_dofs, -1)
-    element_hi = d.max(axis=1)
+    element_hi = model.running_dofs.max(axis=1)  # (fixed DOFs are −1)
     element_lo = np.where(model.running_dofs >= 0, model.running_dofs, np.iinfo(np.int64).max).min(axis=1)
-    n_el = d.shape[0]
+    n_el = model.running_dofs.shape[0]
     first = int(round(-model.running_start / model.l_run))
     last = min(n_el - 1, first + int(round(model.case.model_length / model.l_run)) - 1)
     track = model.case.track
