@@ -90,13 +90,17 @@ def solve_speed(model: Model, speed: float, path: Path = "woodbury",
     if model.case.hertz:
         warnings += separation_warnings(model, m)
     return {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, m.monitors,
-            grid.dt), "contact": contact, "contact_track": contact_track,
+            grid.dt, m.crossings), "contact": contact, "contact_track": contact_track,
             "running_safety": running_safety(m, model.vehicles, start, end), "warnings": warnings}
 
 
-def monitor_peaks(model: Model, series: dict[str, dict[str, np.ndarray]], dt: float) -> dict:
+def monitor_peaks(model: Model, series: dict[str, dict[str, np.ndarray]], dt: float,
+                  crossings: dict[str, np.ndarray] | None = None) -> dict:
     """Per monitor the extremes of its series (``displacement``, ``moment``: max and min; ``acceleration``:
-    max |a|, and on a deck also max |a| low-pass filtered at max(30 Hz, 1.5 f1, f3) of its bridge)."""
+    max |a|, and on a deck also max |a| low-pass filtered at max(30 Hz, 1.5 f1, f3) of its bridge); a
+    monitor's moment at the instants wheels cross it (``crossings``, :func:`solver.post.measure.crossing_moments`)
+    counts towards its max."""
+    crossings = crossings or {}
     points = {p.name: p for p in model.monitors}
     monitors = {}
     for name, s in series.items():
@@ -107,7 +111,7 @@ def monitor_peaks(model: Model, series: dict[str, dict[str, np.ndarray]], dt: fl
             out["acceleration"]["filtered_max_abs"] = float(np.max(np.abs(lowpass(s["acceleration"], dt, cutoff))))
             out["acceleration"]["filter_cutoff_hz"] = cutoff
         if "moment" in s:
-            out["moment"] = extremes(s["moment"])
+            out["moment"] = extremes(np.concatenate([s["moment"], crossings.get(name, [])]))
         monitors[name] = out
     return monitors
 
@@ -188,10 +192,24 @@ def separation_warnings(model: Model, m: Measurements) -> list[dict]:
 
 
 def static_reference(model: Model) -> dict:
-    """Static response to the static wheel loads over a fixed grid of train positions (Δx ≤ l/10).
+    """Static response to the static wheel loads over a fixed grid of train positions (Δx ≤ l/10,
+    :func:`static_measurements`).
 
     Returns ``{"positions": n, "dx": Δx, "monitors": {name: {"displacement"|"moment": {"static_max", "static_min"}}}}``.
     """
+    dx, n_pos = static_positions(model.case)
+    m = static_measurements(model)
+    monitors = {}
+    for name, series in m.monitors.items():
+        moment = np.concatenate([series["moment"], m.crossings.get(name, [])])
+        monitors[name] = {q: {"static_max": float(x.max()), "static_min": float(x.min())}
+                          for q, x in (("displacement", series["displacement"]), ("moment", moment))}
+    return {"positions": n_pos, "dx": dx, "monitors": monitors}
+
+
+def static_measurements(model: Model) -> Measurements:
+    """The monitors' static series with the train at the positions of :func:`solver.case.size.static_positions`
+    (their ``time`` is the leading axle's x [m])."""
     import scipy.linalg  # here, not at import: the modal path needs no scipy
 
     dx, n_pos = static_positions(model.case)
@@ -207,12 +225,7 @@ def static_reference(model: Model) -> dict:
     np.add.at(F, (rows, cols), loads)
     ab, _ = banded_upper(model.K_s)  # K_s is banded (DOFs by station) and positive definite
     U = scipy.linalg.cho_solve_banded((scipy.linalg.cholesky_banded(ab, lower=False), False), F[:-1]).T
-    m = measure(model, U, None, None, x_lead, motion, static=True)
-    monitors = {}
-    for name, series in m.monitors.items():
-        monitors[name] = {q: {"static_max": float(series[q].max()), "static_min": float(series[q].min())}
-                          for q in ("displacement", "moment")}
-    return {"positions": n_pos, "dx": dx, "monitors": monitors}
+    return measure(model, U, None, None, x_lead, motion, static=True)
 
 
 def case_summary(model: Model) -> dict:

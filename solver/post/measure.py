@@ -8,6 +8,12 @@ Shared by both solution paths and by the static reference.
   f_ext (rail bed included, wheel loads N_hᵀR_h on the running surface):
   M = −f_e[θ2] at the right end of the element on the left, +f_e[θ1] at the
   left end of the one on the right; the mean of the two is reported.
+* Under a wheel the moment has a kink: at a point of the running surface (the rail, or a deck without track)
+  it peaks when a wheel crosses the point, between two steps, and the steps miss the peak by up to
+  β Δx of it (Δx the distance a wheel travels in a step; 7.5 % at β_r = 1.4 /m and Δx = 5.4 cm).  Each
+  crossing is read from the two steps either side (:func:`crossing_moments`), and the moment's peaks
+  (``max``, the static reference's ``static_max``) include these readings; the series stays as stepped.
+  Not under the paper preset, whose peaks are those of the series.
 * Contact force of wheel h (N, compression positive):
   R_h = P_h − m_w ÿ_w − k_p (y_w − y_pt) − c_p (ẏ_w − ẏ_pt) with
   y_w = N q + r, ẏ_w = N q̇ + v N′q + v r′,
@@ -19,7 +25,7 @@ Shared by both solution paths and by the static reference.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -33,12 +39,14 @@ from solver.model.kinematics import Motion, wheel_shapes_over_time
 class Measurements:
     """Series at the instants ``time``: per monitor ``{"displacement", "acceleration", "moment"}``
     (moment absent on vehicles), the contact force (T, W) of each wheel, NaN off the running surface, and
-    the wheels' positions x (T, W) [m]."""
+    the wheels' positions x (T, W) [m]; ``crossings``: per monitor on the running surface, its moment at the
+    instants wheels cross it (:func:`crossing_moments`) [N m]."""
 
     time: np.ndarray
     monitors: dict[str, dict[str, np.ndarray]]
     contact: np.ndarray
     wheel_x: np.ndarray
+    crossings: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def dt(self) -> float:
@@ -92,7 +100,7 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
     if model.running_start < 0:  # the rail's continuation: report the modelled track only
         tol = 1e-9 * model.l_run
         contact = np.where((wheel_x >= -tol) & (wheel_x <= model.case.model_length + tol), contact, np.nan)
-    series = {}
+    series, crossings = {}, {}
     for point in model.monitors:
         if point.on == "vehicle":
             if not static:
@@ -104,10 +112,39 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
         w = structure[point.w_dof] if point.w_dof >= 0 else -1
         disp = Us[:, w] if w >= 0 else zero
         acc = As[:, w] if (w >= 0 and As is not None) else zero
-        series[point.name] = {"displacement": disp, "acceleration": acc,
-                              "moment": _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(contact),
-                                                structure)}
-    return Measurements(time, series, contact, wheel_x)
+        moment = _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(contact), structure)
+        series[point.name] = {"displacement": disp, "acceleration": acc, "moment": moment}
+        running = point.on == "rail" or model.case.track is None
+        if running and not model.case.paper and len(time) > 1:
+            crossings[point.name] = crossing_moments(moment, wheel_x, contact, point.x)
+    return Measurements(time, series, contact, wheel_x, crossings)
+
+
+def crossing_moments(moment: np.ndarray, wheel_x: np.ndarray, contact: np.ndarray, x: float) -> np.ndarray:
+    """The bending moment at the point x [m] of the running surface at each instant a wheel crosses it, from
+    ``moment`` (T,) at the two steps either side of the crossing and the next one out on each side [N m], the
+    wheels' positions ``wheel_x`` and contact forces ``contact`` (T, W).
+
+    With the wheel at δ = x_h − x, the moment at x is M* + s δ + κ δ² − R (δ)₊: the wheel's force R
+    (downward) makes the slope jump by R as it crosses x (the moment's influence line at x has a unit kink
+    there, Müller-Breslau), and κ is the curvature the bed's reaction gives it.  M*, s and κ are fitted to
+    the four samples by least squares (R interpolated to the crossing; the two either side where the series
+    has no third).  What the model leaves out (the next order of the bed, and with Wilson-θ that a stepped
+    state blends the wheel's positions over the stretched step) falls as Δx²: on a uniform rail the reading
+    is within 0.25 % of Hetényi's P/(4β) at β Δx = 0.075, where the steps alone miss it by up to 7 %
+    (tests/solver/post/test_crossings.py)."""
+    d = wheel_x - x
+    values = []
+    for k, h in zip(*np.nonzero((d[:-1] < 0) != (d[1:] < 0))):  # a wheel on either side of x at steps k, k + 1
+        R = contact[k, h] + (contact[k + 1, h] - contact[k, h]) * d[k, h] / (d[k, h] - d[k + 1, h])
+        steps = np.arange(k - 1, k + 3) if 0 < k < len(moment) - 2 else np.arange(k, k + 2)
+        ds = d[steps, h]
+        rhs = moment[steps] + R * np.maximum(ds, 0.0)
+        if not np.all(np.isfinite(rhs)):  # (a wheel off the modelled track)
+            continue
+        basis = np.stack([np.ones_like(ds), ds, ds * ds][:len(steps) - 1], axis=1)
+        values.append(np.linalg.lstsq(basis, rhs, rcond=None)[0][0])
+    return np.array(values)
 
 
 def _hertz_contact(model, U, shapes, element, wheel_x, irregularity):
