@@ -5,15 +5,19 @@ beside the paper preset (issue 9, item 8).  Prints a table and writes bench/resu
     python scripts/vehicle_convergence.py [--speeds 60,104,150]
     python scripts/vehicle_convergence.py --approaches 24,48,96 [--speeds 104]
     python scripts/vehicle_convergence.py --uniform [--speeds 50,100,150,200]
+    python scripts/vehicle_convergence.py --steps-scan [--speeds 10,20,30,…]
 
 The second form checks that the results over the bridges do not depend on the approach length (issue 9,
 item 1): Example 1 with the default model and both approaches of each length, the change of every peak
 against the longest (bench/results/vehicle_approaches.json).  The third runs Example 1 (five vehicles, full
 and half) with the deck 1000× stiffer, a uniform track: the largest |R/P − 1| of every raw contact force on
 the modelled track and the car bodies' max |a| (bench/results/vehicle_uniform.json; physics: R = P, a = 0).
+The fourth runs the default rule (4 steps per rail element) and 3 steps per element against the default's Δt/4
+at each speed: the largest change of each group (bench/results/vehicle_convergence_speeds.json).
 
-Quantities: bridge and rail displacement and moment at midspan (max |·|), car-body accelerations (max |a| of
-every car-body monitor), contact force over the bridges (max and min, as a change in % of P).  Each speed solves
+Quantities: bridge and rail displacement and moment at midspan (max |·|), the deck's acceleration (raw, and
+filtered as its check reads it), car-body accelerations (max |a| of every car-body monitor), contact force over
+the bridges (max and min, as a change in % of P).  Each speed solves
 a model with ≈ 3800 DOF over ≈ 5000 steps (base), 20 000 (Δt/4) or ≈ 10 000 with twice the DOF (l/2): about
 a minute a speed on an idle core; memory ≈ 0.5 GB at the finest (the table of A_ss0⁻¹ rows at l/2).
 """
@@ -112,6 +116,41 @@ def uniform(speeds: list[float]) -> dict:
     return report
 
 
+def steps_scan(speeds: list[float]) -> dict:
+    """The largest change against the default rule's Δt/4 of each group (bridge: the deck's displacement,
+    moment and filtered acceleration; rail; car body; contact in % of P) with 4 and 3 steps per rail element."""
+    import solver.case.size as size
+
+    base = json.loads(CASE.read_text())
+    base.pop("$schema", None)
+    base.pop("preset")
+    default = size.STEPS_PER_ELEMENT
+    report: dict = {"speeds": speeds, "tolerance_percent": TOLERANCE, "runs": {}}
+    print("| speed [m/s] | steps per element | time steps | bridge | rail | car body | contact |")
+    print("|---|---|---|---|---|---|---|")
+    for v in speeds:
+        n = time_grid(build_model(parse_case(base)), v).n_passage
+        fine = copy.deepcopy(base)
+        fine["analysis"].update(time_steps=4 * n, force_time_steps=True)
+        ref = quantities(solve_speed(build_model(parse_case(fine)), v))
+        for steps in (default, 3):
+            size.STEPS_PER_ELEMENT = steps
+            try:
+                model = build_model(parse_case(base))
+                result = solve_speed(model, v)
+            finally:
+                size.STEPS_PER_ELEMENT = default
+            q, P = quantities(result), float(model.vehicles.load.max())
+            ch = {k: abs(change(k, q[k], ref[k], P)) for k in ref}
+            groups = {g: max(c for k, c in ch.items() if k.startswith(prefix) and (g != "bridge" or "accel" not in k
+                                                                                    or "filtered" in k))
+                      for g, prefix in (("bridge", "bridge"), ("rail", "rail"), ("car", "car"), ("contact", "contact"))}
+            report["runs"][f"{v:g}/{steps}"] = {"time_steps": result["time_steps"], **groups}
+            print(f"| {v:g} | {steps} | {result['time_steps']} | " + " | ".join(f"{groups[g]:.2f}" for g in groups)
+                  + " |", flush=True)
+    return report
+
+
 def quantities(result: dict) -> dict[str, float]:
     m = result["monitors"]
     out = {}
@@ -119,6 +158,7 @@ def quantities(result: dict) -> dict[str, float]:
         out[f"{name} displacement"] = max(abs(v) for v in m[name]["displacement"].values())
         out[f"{name} moment"] = max(abs(v) for v in m[name]["moment"].values())
     out["bridge_mid acceleration"] = m["bridge_mid"]["acceleration"]["max_abs"]
+    out["bridge_mid filtered acceleration"] = m["bridge_mid"]["acceleration"]["filtered_max_abs"]
     for name, block in m.items():
         if name.startswith("car"):
             out[f"{name} acceleration"] = block["acceleration"]["max_abs"]
@@ -138,8 +178,15 @@ def main() -> int:
     parser.add_argument("--speeds", default="60,104,150")
     parser.add_argument("--uniform", action="store_true", help="the uniform-track check (deck 1000× stiffer)")
     parser.add_argument("--approaches", help="approach lengths [m], e.g. 24,48,96: the approach-length check")
+    parser.add_argument("--steps-scan", action="store_true", help="4 and 3 steps per rail element against Δt/4")
     args = parser.parse_args()
     speeds = [float(s) for s in args.speeds.split(",")]
+    if args.steps_scan:
+        report = steps_scan(speeds)
+        out = ROOT / "bench" / "results" / "vehicle_convergence_speeds.json"
+        out.write_text(json.dumps(report, indent=1))
+        print(f"\nwrote {out.relative_to(ROOT)}")
+        return 0
     if args.uniform:
         report = uniform(speeds)
         out = ROOT / "bench" / "results" / "vehicle_uniform.json"

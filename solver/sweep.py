@@ -32,13 +32,13 @@ from solver.model.modes import filter_cutoff_hz
 from solver.model.trains import train_summary
 from solver.post.convergence import convergence_block, convergence_cases, convergence_warnings, governing_runs
 from solver.post.envelope import envelope_document, speed_index, train_and_speed
-from solver.post.measure import Measurements, measure
+from solver.post.measure import Measurements, measure, surface_crossings
 from solver.post.results import results_document
 from solver.post.safety import running_safety, runs_of
 from solver.post.signal import lowpass
 from solver.solve.direct import march_direct
 from solver.solve.integrators import StepRule
-from solver.solve.modal import modal_series, static_reference_modal
+from solver.solve.modal import modal_series, static_series_modal
 from solver.solve.woodbury import banded_upper, march_woodbury
 
 Path = Literal["woodbury", "direct"]
@@ -75,9 +75,11 @@ def solve_speed(model: Model, speed: float, path: Path = "woodbury",
     if path == "woodbury" and uses_modal(model.case):
         series = modal_series(model, speed, grid.dt, grid.n_total + 1)
         load = model.vehicles.load  # bare forces: every axle carries its load over the whole running surface
+        x_lead = speed * (np.arange(grid.n_total + 1) * grid.dt)  # (as in _modal_history)
+        crossings = surface_crossings(model, series, x_lead, np.broadcast_to(load, (x_lead.size, load.size)))
         contact = {"max": float(load.max()), "min": float(load.min())}
         out = {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, series,
-               grid.dt), "contact": contact, "contact_track": dict(contact), "running_safety": None,
+               grid.dt, crossings), "contact": contact, "contact_track": dict(contact), "running_safety": None,
                "solution": "modal"}
         out["warnings"] = _speed_warnings(model, speed, grid.dt, contact["min"], contact["min"])
         return out
@@ -122,7 +124,8 @@ def _modal_history(model: Model, speed: float, grid: TimeGrid) -> Measurements:
     wheel_x = speed * time[:, None] + model.vehicles.offset[None, :]
     on = (wheel_x >= -1e-9) & (wheel_x <= model.case.model_length + 1e-9)
     contact = np.where(on, model.vehicles.load[None, :], np.nan)
-    return Measurements(time, modal_series(model, speed, grid.dt, grid.n_total + 1), contact, wheel_x)
+    series = modal_series(model, speed, grid.dt, grid.n_total + 1)
+    return Measurements(time, series, contact, wheel_x, surface_crossings(model, series, speed * time, contact))
 
 
 def extremes(x: np.ndarray) -> dict:
@@ -191,14 +194,15 @@ def separation_warnings(model: Model, m: Measurements) -> list[dict]:
     return [{"code": "wheel_separation", "text": f"wheels leave the rail (the Hertz force is zero): {named}{more}"}]
 
 
-def static_reference(model: Model) -> dict:
+def static_reference(model: Model, modal: bool | None = None) -> dict:
     """Static response to the static wheel loads over a fixed grid of train positions (Δx ≤ l/10,
-    :func:`static_measurements`).
+    :func:`static_measurements`; ``modal``: from the modal path's influence lines, by default where that
+    path applies).
 
     Returns ``{"positions": n, "dx": Δx, "monitors": {name: {"displacement"|"moment": {"static_max", "static_min"}}}}``.
     """
     dx, n_pos = static_positions(model.case)
-    m = static_measurements(model)
+    m = static_measurements(model, uses_modal(model.case) if modal is None else modal)
     monitors = {}
     for name, series in m.monitors.items():
         moment = np.concatenate([series["moment"], m.crossings.get(name, [])])
@@ -207,9 +211,17 @@ def static_reference(model: Model) -> dict:
     return {"positions": n_pos, "dx": dx, "monitors": monitors}
 
 
-def static_measurements(model: Model) -> Measurements:
+def static_measurements(model: Model, modal: bool = False) -> Measurements:
     """The monitors' static series with the train at the positions of :func:`solver.case.size.static_positions`
-    (their ``time`` is the leading axle's x [m])."""
+    (their ``time`` is the leading axle's x [m]): by the finite elements, or ``modal`` from the simply
+    supported spans' influence lines (:func:`solver.solve.modal.static_series_modal`)."""
+    if modal:
+        dx, n_pos = static_positions(model.case)
+        x_lead = np.arange(n_pos) * dx
+        wheel_x = x_lead[:, None] + model.vehicles.offset[None, :]
+        loads = np.broadcast_to(model.vehicles.load, wheel_x.shape)
+        series = static_series_modal(model)
+        return Measurements(x_lead, series, loads, wheel_x, surface_crossings(model, series, x_lead, loads))
     import scipy.linalg  # here, not at import: the modal path needs no scipy
 
     dx, n_pos = static_positions(model.case)
@@ -237,7 +249,7 @@ def case_summary(model: Model) -> dict:
     return {
         "bridge_modes": [{"bridge": m.bridge, "omega": [float(w) for w in m.omega],
                           "frequency_hz": [float(w / (2 * np.pi)) for w in m.omega]} for m in model.modes],
-        "static": static_reference_modal(model) if uses_modal(model.case) else static_reference(model),
+        "static": static_reference(model),
         "warnings": warnings,
         "n_dof": model.n_dof,
         "n_wheels": model.vehicles.n_wheels,

@@ -100,7 +100,7 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
     if model.running_start < 0:  # the rail's continuation: report the modelled track only
         tol = 1e-9 * model.l_run
         contact = np.where((wheel_x >= -tol) & (wheel_x <= model.case.model_length + tol), contact, np.nan)
-    series, crossings = {}, {}
+    series = {}
     for point in model.monitors:
         if point.on == "vehicle":
             if not static:
@@ -112,18 +112,29 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
         w = structure[point.w_dof] if point.w_dof >= 0 else -1
         disp = Us[:, w] if w >= 0 else zero
         acc = As[:, w] if (w >= 0 and As is not None) else zero
-        moment = _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(contact), structure)
-        series[point.name] = {"displacement": disp, "acceleration": acc, "moment": moment}
-        running = point.on == "rail" or model.case.track is None
-        if running and not model.case.paper and len(time) > 1:
-            crossings[point.name] = crossing_moments(moment, wheel_x, contact, point.x)
-    return Measurements(time, series, contact, wheel_x, crossings)
+        series[point.name] = {"displacement": disp, "acceleration": acc,
+                              "moment": _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(contact),
+                                                structure)}
+    return Measurements(time, series, contact, wheel_x, surface_crossings(model, series, x_lead, contact))
 
 
-def crossing_moments(moment: np.ndarray, wheel_x: np.ndarray, contact: np.ndarray, x: float) -> np.ndarray:
+def surface_crossings(model: Model, series: dict[str, dict[str, np.ndarray]], x_lead: np.ndarray,
+                      contact: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`crossing_moments` of every monitor in ``series`` on the running surface (the rail, or a deck
+    without track), the leading axle at ``x_lead``; none under the paper preset or for a single instant."""
+    if model.case.paper or len(x_lead) < 2:
+        return {}
+    offset = model.vehicles.offset
+    return {p.name: crossing_moments(series[p.name]["moment"], x_lead, offset, contact, p.x) for p in model.monitors
+            if p.name in series and (p.on == "rail" or (p.on == "bridge" and model.case.track is None))}
+
+
+def crossing_moments(moment: np.ndarray, x_lead: np.ndarray, offset: np.ndarray, contact: np.ndarray,
+                     x: float) -> np.ndarray:
     """The bending moment at the point x [m] of the running surface at each instant a wheel crosses it, from
     ``moment`` (T,) at the two steps either side of the crossing and the next one out on each side [N m], the
-    wheels' positions ``wheel_x`` and contact forces ``contact`` (T, W).
+    leading axle's position ``x_lead`` (T,; increasing), the wheels' ``offset`` (W,) from it and their contact
+    forces ``contact`` (T, W).
 
     With the wheel at δ = x_h − x, the moment at x is M* + s δ + κ δ² − R (δ)₊: the wheel's force R
     (downward) makes the slope jump by R as it crosses x (the moment's influence line at x has a unit kink
@@ -133,19 +144,46 @@ def crossing_moments(moment: np.ndarray, wheel_x: np.ndarray, contact: np.ndarra
     state blends the wheel's positions over the stretched step) falls as Δx²: on a uniform rail the reading
     is within 0.25 % of Hetényi's P/(4β) at β Δx = 0.075, where the steps alone miss it by up to 7 %
     (tests/solver/post/test_crossings.py)."""
-    d = wheel_x - x
-    values = []
-    for k, h in zip(*np.nonzero((d[:-1] < 0) != (d[1:] < 0))):  # a wheel on either side of x at steps k, k + 1
-        R = contact[k, h] + (contact[k + 1, h] - contact[k, h]) * d[k, h] / (d[k, h] - d[k + 1, h])
-        steps = np.arange(k - 1, k + 3) if 0 < k < len(moment) - 2 else np.arange(k, k + 2)
-        ds = d[steps, h]
-        rhs = moment[steps] + R * np.maximum(ds, 0.0)
-        if not np.all(np.isfinite(rhs)):  # (a wheel off the modelled track)
-            continue
-        basis = np.stack([np.ones_like(ds), ds, ds * ds][:len(steps) - 1], axis=1)
-        values.append(np.linalg.lstsq(basis, rhs, rcond=None)[0][0])
-    return np.array(values)
+    return _crossing_fits(moment, x_lead, offset, contact, x)
 
+
+@njit(cache=True, nogil=True)
+def _crossing_fits(moment, x_lead, offset, contact, x):
+    """:func:`crossing_moments`: per wheel that crosses x, the least-squares fit by its normal equations (in
+    ξ = δ/(δ_R − δ_L), well conditioned; Cramer's rule on 3 × 3)."""
+    T = x_lead.size
+    out = np.empty(offset.size)
+    n = 0
+    for h in range(offset.size):
+        j = np.searchsorted(x_lead, x - offset[h])  # the wheel's first sample at or past x
+        if j == 0 or j == T:
+            continue
+        k = j - 1  # the wheel on either side of x at steps k, k + 1
+        d0, d1 = x_lead[k] + offset[h] - x, x_lead[k + 1] + offset[h] - x
+        R = contact[k, h] + (contact[k + 1, h] - contact[k, h]) * d0 / (d0 - d1)
+        scale = d1 - d0
+        inner = 0 < k < T - 2
+        lo, hi = (k - 1, k + 3) if inner else (k, k + 2)
+        S = np.zeros((3, 3))
+        b = np.zeros(3)
+        for i in range(lo, hi):
+            xi = (x_lead[i] + offset[h] - x) / scale
+            y = moment[i] + R * max(xi * scale, 0.0)
+            row = (1.0, xi, xi * xi if inner else 0.0)
+            for p in range(3):
+                b[p] += row[p] * y
+                for q in range(3):
+                    S[p, q] += row[p] * row[q]
+        if not inner:  # a line through the two samples: κ = 0
+            S[2, 2] = 1.0
+        det = (S[0, 0] * (S[1, 1] * S[2, 2] - S[1, 2] * S[2, 1]) - S[0, 1] * (S[1, 0] * S[2, 2] - S[1, 2] * S[2, 0])
+               + S[0, 2] * (S[1, 0] * S[2, 1] - S[1, 1] * S[2, 0]))
+        m = (b[0] * (S[1, 1] * S[2, 2] - S[1, 2] * S[2, 1]) - S[0, 1] * (b[1] * S[2, 2] - S[1, 2] * b[2])
+             + S[0, 2] * (b[1] * S[2, 1] - S[1, 1] * b[2])) / det
+        if np.isfinite(m):  # (NaN: a wheel off the modelled track)
+            out[n] = m
+            n += 1
+    return out[:n]
 
 def _hertz_contact(model, U, shapes, element, wheel_x, irregularity):
     """R[t, h] of the wheelsets' Hertz springs (module docstring); P_h for bare axle forces."""

@@ -248,13 +248,14 @@ def influence_lines(L: float, EI: float, a: float, x: np.ndarray) -> tuple[np.nd
     return np.where(on, w, 0.0), np.where(on, M, 0.0)
 
 
-def static_reference_modal(model: Model) -> dict:
-    """:func:`solver.sweep.static_reference` from the influence lines of the simply supported spans (exact, as
-    the finite elements are at their nodes), on the same grid of train positions (Δx = l/10)."""
+def static_series_modal(model: Model) -> dict[str, dict[str, np.ndarray]]:
+    """Per bridge monitor the static ``{"displacement", "moment"}`` from the influence lines of the simply
+    supported spans (exact, as the finite elements are at their nodes), with the train at the positions of
+    :func:`solver.case.size.static_positions`."""
     dx, n_pos = static_positions(model.case)
     x_lead = np.arange(n_pos) * dx
     veh = model.vehicles
-    monitors = {}
+    series = {}
     for p in model.monitors:
         case = model.case
         b = case.bridges[p.bridge]
@@ -265,6 +266,5 @@ def static_reference_modal(model: Model) -> dict:
             gw, gm = influence_lines(b.length, b.E * b.I, p.x - start, x_lead + o - start)
             w += P * gw
             M += P * gm
-        monitors[p.name] = {"displacement": {"static_max": float(w.max()), "static_min": float(w.min())},
-                            "moment": {"static_max": float(M.max()), "static_min": float(M.min())}}
-    return {"positions": n_pos, "dx": dx, "monitors": monitors}
+        series[p.name] = {"displacement": w, "moment": M}
+    return series

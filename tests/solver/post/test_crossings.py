@@ -19,15 +19,15 @@ def test_a_kinked_series_is_read_exactly_between_its_samples():
     neither wheel at x at a sample), the reading recovers both peaks to rounding; the samples miss them."""
     v, x, R = 3.0, 10.0, np.array([50e3, 80e3])
     t = np.arange(0.0, 6.0, 0.037)
-    wheel_x = 1.0 + v * t[:, None] - np.array([0.0, 4.0])[None, :]
-    d = wheel_x - x
+    x_lead, offset = 1.0 + v * t, np.array([0.0, -4.0])
+    d = x_lead[:, None] + offset[None, :] - x
     peak = np.array([20e3, 31e3])  # the moment at x at each crossing, over the trend 500 t
     t_cross = (x - 1.0 + np.array([0.0, 4.0])) / v
     # M = Σ_h (peak_h − R_h |δ_h|/2) near wheel h, made exact by using each wheel's own window
     near = np.argmin(np.abs(d), axis=1)
     moment = peak[near] - R[near] * np.abs(d[np.arange(t.size), near]) / 2 + 500 * (t - t_cross[near])
     contact = np.broadcast_to(R, d.shape)
-    reading = np.sort(crossing_moments(moment, wheel_x, contact, x))
+    reading = np.sort(crossing_moments(moment, x_lead, offset, contact, x))
     np.testing.assert_allclose(reading, np.sort(peak), rtol=1e-12)
     assert moment.max() < peak.max() * (1 - 2e-3)
 

@@ -8,7 +8,7 @@ import scipy.linalg
 
 from solver import CaseError, build_model, case_summary, parse_case, run_sweep, solve_speed
 from solver.case import modal_path_problem, uses_modal
-from solver.solve.modal import static_reference_modal, step_coefficients
+from solver.solve.modal import step_coefficients
 from solver.sweep import static_reference
 
 L, MASS, F1 = 20.0, 15_000.0, 5.0
@@ -58,7 +58,7 @@ def test_modal_peaks_converge_in_the_time_step():
 
 def test_static_reference_from_influence_lines_equals_the_finite_elements():
     model = build_model(parse_case(span_case(l=0.5, train="HSLM-A7")))
-    fe, modal = static_reference(model), static_reference_modal(model)
+    fe, modal = static_reference(model, modal=False), static_reference(model, modal=True)
     assert fe["positions"] == modal["positions"]
     for name, quantities in fe["monitors"].items():
         for q, block in quantities.items():
@@ -110,7 +110,8 @@ def test_modal_history_gives_the_per_speed_peaks():
     assert history.time.size == result["time_steps"] + 1 and history.time[1] == pytest.approx(dt)
     for name in ("mid", "quarter"):
         s, r = history.monitors[name], result["monitors"][name]
-        assert s["displacement"].max() == r["displacement"]["max"] and s["moment"].max() == r["moment"]["max"]
+        assert s["displacement"].max() == r["displacement"]["max"]
+        assert max(s["moment"].max(), history.crossings[name].max()) == r["moment"]["max"]  # (read at the axles)
         assert np.abs(s["acceleration"]).max() == r["acceleration"]["max_abs"]
         cutoff = filter_cutoff_hz(model.modes[0].omega / (2 * np.pi))
         assert np.abs(lowpass(s["acceleration"], dt, cutoff)).max() == r["acceleration"]["filtered_max_abs"]
