@@ -173,6 +173,14 @@ def change(q: str, value: float, reference: float, P: float) -> float:
     return 100 * (value - reference) / abs(reference)
 
 
+def write(report: dict, name: str) -> int:
+    """``report`` into bench/results/``name``."""
+    out = ROOT / "bench" / "results" / name
+    out.write_text(json.dumps(report, indent=1))
+    print(f"\nwrote {out.relative_to(ROOT)}")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--speeds", default="60,104,150")
@@ -182,23 +190,11 @@ def main() -> int:
     args = parser.parse_args()
     speeds = [float(s) for s in args.speeds.split(",")]
     if args.steps_scan:
-        report = steps_scan(speeds)
-        out = ROOT / "bench" / "results" / "vehicle_convergence_speeds.json"
-        out.write_text(json.dumps(report, indent=1))
-        print(f"\nwrote {out.relative_to(ROOT)}")
-        return 0
+        return write(steps_scan(speeds), "vehicle_convergence_speeds.json")
     if args.uniform:
-        report = uniform(speeds)
-        out = ROOT / "bench" / "results" / "vehicle_uniform.json"
-        out.write_text(json.dumps(report, indent=1))
-        print(f"\nwrote {out.relative_to(ROOT)}")
-        return 0
+        return write(uniform(speeds), "vehicle_uniform.json")
     if args.approaches:
-        report = approaches(speeds, [float(a) for a in args.approaches.split(",")])
-        out = ROOT / "bench" / "results" / "vehicle_approaches.json"
-        out.write_text(json.dumps(report, indent=1))
-        print(f"\nwrote {out.relative_to(ROOT)}")
-        return 0
+        return write(approaches(speeds, [float(a) for a in args.approaches.split(",")]), "vehicle_approaches.json")
     report = {"speeds": speeds, "tolerance_percent": TOLERANCE, "runs": {}}
     for v in speeds:
         runs = {}
@@ -220,10 +216,7 @@ def main() -> int:
         for q in base:
             print(f"| {q} | {base[q]:.5g} | " + " | ".join(f"{runs[k]['change_percent'][q]:+.2f}"
                                                       for k in ("dt/4", "l/2", "paper")) + " |")
-    out = ROOT / "bench" / "results" / "vehicle_convergence.json"
-    out.write_text(json.dumps(report, indent=1))
-    print(f"\nwrote {out.relative_to(ROOT)}")
-    return 0
+    return write(report, "vehicle_convergence.json")
 
 
 if __name__ == "__main__":
