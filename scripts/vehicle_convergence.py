@@ -117,22 +117,26 @@ def uniform(speeds: list[float]) -> dict:
 
 
 def steps_scan(speeds: list[float]) -> dict:
-    """The largest change against the default rule's Δt/4 of each group (bridge: the deck's displacement,
-    moment and filtered acceleration; rail; car body; contact in % of P) with 4 and 3 steps per rail element."""
+    """Each peak with 4 and 3 steps per rail element and its change against the default rule's Δt/4, and the
+    largest change of each group (bridge: the deck's displacement, moment and filtered acceleration; rail; car
+    body; contact in % of P)."""
     import solver.case.size as size
 
     base = json.loads(CASE.read_text())
     base.pop("$schema", None)
     base.pop("preset")
     default = size.STEPS_PER_ELEMENT
-    report: dict = {"speeds": speeds, "tolerance_percent": TOLERANCE, "runs": {}}
-    print("| speed [m/s] | steps per element | time steps | bridge | rail | car body | contact |")
-    print("|---|---|---|---|---|---|---|")
+    groups = {"bridge": ("bridge_mid displacement", "bridge_mid moment", "bridge_mid filtered acceleration"),
+              "rail": ("rail_mid",), "car": ("car",), "contact": ("contact",)}
+    report: dict = {"speeds": speeds, "tolerance_percent": TOLERANCE, "groups": groups, "runs": {}}
+    print("| speed [m/s] | steps per element | time steps | " + " | ".join(groups) + " |")
+    print("|---|---|---|" + "---|" * len(groups))
     for v in speeds:
         n = time_grid(build_model(parse_case(base)), v).n_passage
         fine = copy.deepcopy(base)
         fine["analysis"].update(time_steps=4 * n, force_time_steps=True)
         ref = quantities(solve_speed(build_model(parse_case(fine)), v))
+        report["runs"][f"{v:g}/dt4"] = {"quantities": ref}
         for steps in (default, 3):
             size.STEPS_PER_ELEMENT = steps
             try:
@@ -141,12 +145,11 @@ def steps_scan(speeds: list[float]) -> dict:
             finally:
                 size.STEPS_PER_ELEMENT = default
             q, P = quantities(result), float(model.vehicles.load.max())
-            ch = {k: abs(change(k, q[k], ref[k], P)) for k in ref}
-            groups = {g: max(c for k, c in ch.items() if k.startswith(prefix) and (g != "bridge" or "accel" not in k
-                                                                                    or "filtered" in k))
-                      for g, prefix in (("bridge", "bridge"), ("rail", "rail"), ("car", "car"), ("contact", "contact"))}
-            report["runs"][f"{v:g}/{steps}"] = {"time_steps": result["time_steps"], **groups}
-            print(f"| {v:g} | {steps} | {result['time_steps']} | " + " | ".join(f"{groups[g]:.2f}" for g in groups)
+            ch = {k: change(k, q[k], ref[k], P) for k in ref}
+            largest = {g: max(abs(c) for k, c in ch.items() if k.startswith(names)) for g, names in groups.items()}
+            report["runs"][f"{v:g}/{steps}"] = {"time_steps": result["time_steps"], "quantities": q,
+                                                "change_percent": ch, **largest}
+            print(f"| {v:g} | {steps} | {result['time_steps']} | " + " | ".join(f"{largest[g]:.2f}" for g in groups)
                   + " |", flush=True)
     return report
 

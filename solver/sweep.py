@@ -32,7 +32,7 @@ from solver.model.modes import filter_cutoff_hz
 from solver.model.trains import train_summary
 from solver.post.convergence import convergence_block, convergence_cases, convergence_warnings, governing_runs
 from solver.post.envelope import envelope_document, speed_index, train_and_speed
-from solver.post.measure import Measurements, measure, surface_crossings
+from solver.post.measure import Measurements, measure, peak_samples, surface_crossings
 from solver.post.results import results_document
 from solver.post.safety import running_safety, runs_of
 from solver.post.signal import lowpass
@@ -73,10 +73,8 @@ def solve_speed(model: Model, speed: float, path: Path = "woodbury",
     (``running_safety``: :func:`solver.post.safety.running_safety`, None for moving forces)."""
     grid = time_grid(model, speed)
     if path == "woodbury" and uses_modal(model.case):
-        series = modal_series(model, speed, grid.dt, grid.n_total + 1)
+        _, series, crossings = _modal_samples(model, speed, grid)
         load = model.vehicles.load  # bare forces: every axle carries its load over the whole running surface
-        x_lead = speed * (np.arange(grid.n_total + 1) * grid.dt)  # (as in _modal_history)
-        crossings = surface_crossings(model, series, x_lead, np.broadcast_to(load, (x_lead.size, load.size)))
         contact = {"max": float(load.max()), "min": float(load.min())}
         out = {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, series,
                grid.dt, crossings), "contact": contact, "contact_track": dict(contact), "running_safety": None,
@@ -113,19 +111,27 @@ def monitor_peaks(model: Model, series: dict[str, dict[str, np.ndarray]], dt: fl
             out["acceleration"]["filtered_max_abs"] = float(np.max(np.abs(lowpass(s["acceleration"], dt, cutoff))))
             out["acceleration"]["filter_cutoff_hz"] = cutoff
         if "moment" in s:
-            out["moment"] = extremes(np.concatenate([s["moment"], crossings.get(name, [])]))
+            out["moment"] = extremes(peak_samples(s, crossings, name, "moment"))
         monitors[name] = out
     return monitors
 
 
 def _modal_history(model: Model, speed: float, grid: TimeGrid) -> Measurements:
     """:func:`solve_history` by the modal path (:mod:`solver.solve.modal`)."""
-    time = np.arange(grid.n_total + 1) * grid.dt
+    time, series, crossings = _modal_samples(model, speed, grid)
     wheel_x = speed * time[:, None] + model.vehicles.offset[None, :]
     on = (wheel_x >= -1e-9) & (wheel_x <= model.case.model_length + 1e-9)
-    contact = np.where(on, model.vehicles.load[None, :], np.nan)
+    return Measurements(time, series, np.where(on, model.vehicles.load[None, :], np.nan), wheel_x, crossings)
+
+
+def _modal_samples(model: Model, speed: float, grid: TimeGrid) -> tuple[np.ndarray, dict, dict]:
+    """The instants, the modal path's monitor series and their moments where the axles cross them
+    (:func:`solver.post.measure.surface_crossings`; each axle carries its load P_h: at a node between two
+    elements it is on the deck when it crosses)."""
+    time = np.arange(grid.n_total + 1) * grid.dt
     series = modal_series(model, speed, grid.dt, grid.n_total + 1)
-    return Measurements(time, series, contact, wheel_x, surface_crossings(model, series, speed * time, contact))
+    load = model.vehicles.load
+    return time, series, surface_crossings(model, series, speed * time, np.broadcast_to(load, (time.size, load.size)))
 
 
 def extremes(x: np.ndarray) -> dict:
@@ -205,9 +211,8 @@ def static_reference(model: Model, modal: bool | None = None) -> dict:
     m = static_measurements(model, uses_modal(model.case) if modal is None else modal)
     monitors = {}
     for name, series in m.monitors.items():
-        moment = np.concatenate([series["moment"], m.crossings.get(name, [])])
-        monitors[name] = {q: {"static_max": float(x.max()), "static_min": float(x.min())}
-                          for q, x in (("displacement", series["displacement"]), ("moment", moment))}
+        samples = {q: peak_samples(series, m.crossings, name, q) for q in ("displacement", "moment")}
+        monitors[name] = {q: {"static_max": float(x.max()), "static_min": float(x.min())} for q, x in samples.items()}
     return {"positions": n_pos, "dx": dx, "monitors": monitors}
 
 
@@ -215,17 +220,15 @@ def static_measurements(model: Model, modal: bool = False) -> Measurements:
     """The monitors' static series with the train at the positions of :func:`solver.case.size.static_positions`
     (their ``time`` is the leading axle's x [m]): by the finite elements, or ``modal`` from the simply
     supported spans' influence lines (:func:`solver.solve.modal.static_series_modal`)."""
+    dx, n_pos = static_positions(model.case)
+    x_lead = np.arange(n_pos) * dx
     if modal:
-        dx, n_pos = static_positions(model.case)
-        x_lead = np.arange(n_pos) * dx
         wheel_x = x_lead[:, None] + model.vehicles.offset[None, :]
         loads = np.broadcast_to(model.vehicles.load, wheel_x.shape)
-        series = static_series_modal(model)
+        series = static_series_modal(model, x_lead)
         return Measurements(x_lead, series, loads, wheel_x, surface_crossings(model, series, x_lead, loads))
     import scipy.linalg  # here, not at import: the modal path needs no scipy
 
-    dx, n_pos = static_positions(model.case)
-    x_lead = np.arange(n_pos) * dx
     motion = Motion(1.0, 0.0)  # x_lead = t: the positions stand in for time
     veh = model.vehicles
     shapes, element = wheel_shapes_over_time(x_lead, model.running_offset, model.l_run, model.running_dofs.shape[0])

@@ -40,6 +40,7 @@ from app.service.jobs import job_or_404
 from solver.case import BridgeMonitor, VehicleMonitor, train_cases
 from solver.case.size import size_of_case
 from solver.model import default_monitors, monitor_specs
+from solver.post.measure import peak_samples
 from solver.sweep import extremes_or_none, time_grid
 
 SCHEMA = "ttbi.history/1"
@@ -99,7 +100,7 @@ def history_document(case: solver.Case, speed: float, max_points: int = DEFAULT_
         for quantity in ("displacement", "acceleration", "moment"):
             if quantity in series:
                 entry[quantity] = _series(series[quantity], stride)
-        entry["extremes"] = {q: _extremes(v) for q, v in series.items()}
+        entry["extremes"] = {q: _extremes(peak_samples(series, m.crossings, point.name, q)) for q in series}
         monitors[point.name] = entry
     contact = np.asarray(m.contact, dtype=float)  # (time, wheel), NaN off the track
     finite = np.isfinite(contact)

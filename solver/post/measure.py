@@ -11,8 +11,10 @@ Shared by both solution paths and by the static reference.
 * Under a wheel the moment has a kink: at a point of the running surface (the rail, or a deck without track)
   it peaks when a wheel crosses the point, between two steps, and the steps miss the peak by up to
   β Δx of it (Δx the distance a wheel travels in a step; 7.5 % at β_r = 1.4 /m and Δx = 5.4 cm).  Each
-  crossing is read from the two steps either side (:func:`crossing_moments`), and the moment's peaks
-  (``max``, the static reference's ``static_max``) include these readings; the series stays as stepped.
+  crossing of a node between two elements is read from the four steps around it (:func:`crossing_moments`),
+  and the moment's peaks
+  (``max``, the static reference's ``static_max``) include these readings (:func:`peak_samples`); the series
+  stays as stepped.
   Not under the paper preset, whose peaks are those of the series.
 * Contact force of wheel h (N, compression positive):
   R_h = P_h − m_w ÿ_w − k_p (y_w − y_pt) − c_p (ẏ_w − ẏ_pt) with
@@ -121,16 +123,26 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
 def surface_crossings(model: Model, series: dict[str, dict[str, np.ndarray]], x_lead: np.ndarray,
                       contact: np.ndarray) -> dict[str, np.ndarray]:
     """:func:`crossing_moments` of every monitor in ``series`` on the running surface (the rail, or a deck
-    without track), the leading axle at ``x_lead``; none under the paper preset or for a single instant."""
+    without track) at a node between two elements, the leading axle at ``x_lead``; none under the paper preset
+    or for a single instant.  (At a beam end or a joint between decks M = 0: no kink to read.)"""
     if model.case.paper or len(x_lead) < 2:
         return {}
     offset = model.vehicles.offset
     return {p.name: crossing_moments(series[p.name]["moment"], x_lead, offset, contact, p.x) for p in model.monitors
-            if p.name in series and (p.on == "rail" or (p.on == "bridge" and model.case.track is None))}
+            if p.name in series and len(p.sides) == 2
+            and (p.on == "rail" or (p.on == "bridge" and model.case.track is None))}
 
 
-def crossing_moments(moment: np.ndarray, x_lead: np.ndarray, offset: np.ndarray, contact: np.ndarray,
-                     x: float) -> np.ndarray:
+def peak_samples(series: dict[str, np.ndarray], crossings: dict[str, np.ndarray], name: str,
+                 quantity: str) -> np.ndarray:
+    """The samples the peaks of ``quantity`` at monitor ``name`` are read from: its series, and for the
+    moment also its readings where the wheels cross it (``crossings``: :func:`surface_crossings`)."""
+    x = series[quantity]
+    return np.concatenate([x, crossings[name]]) if quantity == "moment" and name in crossings else x
+
+
+@njit(cache=True, nogil=True)
+def crossing_moments(moment, x_lead, offset, contact, x):
     """The bending moment at the point x [m] of the running surface at each instant a wheel crosses it, from
     ``moment`` (T,) at the two steps either side of the crossing and the next one out on each side [N m], the
     leading axle's position ``x_lead`` (T,; increasing), the wheels' ``offset`` (W,) from it and their contact
@@ -139,18 +151,12 @@ def crossing_moments(moment: np.ndarray, x_lead: np.ndarray, offset: np.ndarray,
     With the wheel at δ = x_h − x, the moment at x is M* + s δ + κ δ² − R (δ)₊: the wheel's force R
     (downward) makes the slope jump by R as it crosses x (the moment's influence line at x has a unit kink
     there, Müller-Breslau), and κ is the curvature the bed's reaction gives it.  M*, s and κ are fitted to
-    the four samples by least squares (R interpolated to the crossing; the two either side where the series
-    has no third).  What the model leaves out (the next order of the bed, and with Wilson-θ that a stepped
-    state blends the wheel's positions over the stretched step) falls as Δx²: on a uniform rail the reading
-    is within 0.25 % of Hetényi's P/(4β) at β Δx = 0.075, where the steps alone miss it by up to 7 %
-    (tests/solver/post/test_crossings.py)."""
-    return _crossing_fits(moment, x_lead, offset, contact, x)
-
-
-@njit(cache=True, nogil=True)
-def _crossing_fits(moment, x_lead, offset, contact, x):
-    """:func:`crossing_moments`: per wheel that crosses x, the least-squares fit by its normal equations (in
-    ξ = δ/(δ_R − δ_L), well conditioned; Cramer's rule on 3 × 3)."""
+    the four samples by least squares, by their normal equations in ξ = δ/(δ_R − δ_L) (R interpolated to the
+    crossing; a line through the two either side where the series has no third).  With Newmark's rule the
+    reading is within 2e-4 of Hetényi's P/(4β) on a uniform rail at β Δx = 0.15; with Wilson-θ a stepped state
+    blends the wheel's positions over the stretched step, and the reading is high by 0.1–0.3 % at
+    β Δx = 0.075 (the default rule's steps) and up to 2.3 % at β Δx = 0.15, where the steps alone are 3–7 %
+    low (tests/solver/post/test_crossings.py).  Returns the readings of the wheels that cross x [N m]."""
     T = x_lead.size
     out = np.empty(offset.size)
     n = 0

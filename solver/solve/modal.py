@@ -42,7 +42,6 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.case.size import static_positions
 from solver.model import Model
 from solver.model.modes import filter_cutoff_hz, rayleigh_coefficients
 
@@ -248,12 +247,10 @@ def influence_lines(L: float, EI: float, a: float, x: np.ndarray) -> tuple[np.nd
     return np.where(on, w, 0.0), np.where(on, M, 0.0)
 
 
-def static_series_modal(model: Model) -> dict[str, dict[str, np.ndarray]]:
+def static_series_modal(model: Model, x_lead: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
     """Per bridge monitor the static ``{"displacement", "moment"}`` from the influence lines of the simply
-    supported spans (exact, as the finite elements are at their nodes), with the train at the positions of
-    :func:`solver.case.size.static_positions`."""
-    dx, n_pos = static_positions(model.case)
-    x_lead = np.arange(n_pos) * dx
+    supported spans (exact, as the finite elements are at their nodes), with the leading axle at ``x_lead`` [m]."""
+    n_pos = x_lead.size
     veh = model.vehicles
     series = {}
     for p in model.monitors:

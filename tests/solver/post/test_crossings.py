@@ -10,7 +10,7 @@ from conftest import case_dict
 
 from solver import build_model, parse_case, solve_history, solve_speed
 from solver.post.measure import crossing_moments
-from solver.sweep import static_measurements
+from solver.sweep import static_measurements, static_reference
 
 
 def test_a_kinked_series_is_read_exactly_between_its_samples():
@@ -75,3 +75,56 @@ def test_the_static_reference_reads_the_axles_it_steps_past():
     readings = np.sort(static_measurements(model).crossings["rail"])
     assert len(readings) == 4
     np.testing.assert_allclose(readings, hetenyi, rtol=1e-4)
+
+
+@pytest.mark.parametrize("solution", ["modal", "finite_element"])
+def test_no_reading_at_a_deck_end_or_a_joint(solution):
+    """Two 20 m spans without track, monitors at the first deck's ends (x = 0 and the joint at 20 m), where
+    M = 0 and there is no kink to read, and at its midspan: the ends get no reading and their moments stay 0,
+    the midspan's reading is the peak (a bare axle force crosses it)."""
+    span = {"spans": [20.0], "E": 3e10, "I": 2.0, "mass_per_length": 15_000.0, "damping_ratio": 0.02}
+    d = {"name": "two spans", "train": {"library": "HSLM-A1"}, "track": None, "bridges": [span, dict(span)],
+         "mesh": {"element_length": 0.5},
+         "analysis": {"speeds": {"start": 110.0, "stop": 110.0, "step": 1.0}, "time_steps": 10, "dt_max": 1e-3,
+                      "solution": solution},
+         "monitors": [{"name": "start", "on": "bridge", "x": 0.0, "bridge": 0},
+                      {"name": "joint", "on": "bridge", "x": 20.0, "bridge": 0},
+                      {"name": "mid", "on": "bridge", "x": 10.0, "bridge": 0}]}
+    model = build_model(parse_case(d))
+    history = solve_history(model, 110.0)
+    assert set(history.crossings) == {"mid"} and history.crossings["mid"].size > 0
+    peaks = solve_speed(model, 110.0)["monitors"]
+    static = static_reference(model)["monitors"]
+    dynamic_scale, static_scale = peaks["mid"]["moment"]["max"], static["mid"]["moment"]["static_max"]
+    for name in ("start", "joint"):
+        assert peaks[name]["moment"]["max"] == pytest.approx(0.0, abs=1e-6 * dynamic_scale)
+        assert static[name]["moment"]["static_max"] == pytest.approx(0.0, abs=1e-6 * static_scale)
+    assert peaks["mid"]["moment"]["max"] == max(history.monitors["mid"]["moment"].max(), history.crossings["mid"].max())
+
+
+@pytest.mark.parametrize("integrator, time_steps, tolerance", [
+    ({"method": "newmark", "beta": 0.25, "gamma": 0.5}, 1500, 2e-4),  # β Δx = 0.15
+    ({"method": "wilson_theta", "theta": 1.4}, 1500, 3e-2),
+])
+def test_the_reading_is_exact_for_newmark_and_high_for_wilson_theta(integrator, time_steps, tolerance):
+    """At β Δx = 0.15 (twice the default rule's step): Newmark's stepped states are equilibria with the axle where
+    it is, and the reading is Hetényi's P/(4β) within 2e-4 (measured +1e-4); Wilson-θ's blend the axle's
+    positions over the stretched step and read high, within 3 % (measured +0.7 … +2.3 %; the steps alone are
+    3.2 % low)."""
+    d = uniform_rail(time_steps)
+    d["analysis"]["integrator"] = integrator
+    model = build_model(parse_case(d))
+    track = model.case.track
+    beta = (track.bed.stiffness / (4 * track.rail.E * track.rail.I)) ** 0.25
+    hetenyi = model.vehicles.load.max() / (4 * beta)
+    readings = solve_history(model, 5.0).crossings["rail"]
+    assert np.all(readings >= hetenyi * (1 - 1e-4)) and np.all(readings <= hetenyi * (1 + tolerance))
+
+
+def test_the_paper_preset_reads_its_series_only():
+    """Under the paper preset the peaks are those of the stepped series, as the paper's were."""
+    model = build_model(parse_case(case_dict("lou2007-ex1-full")))
+    history = solve_history(model, 104.0)
+    assert history.crossings == {}
+    assert solve_speed(model, 104.0)["monitors"]["rail_mid"]["moment"]["max"] == \
+        history.monitors["rail_mid"]["moment"].max()
