@@ -22,7 +22,7 @@ from typing import Literal
 import numpy as np
 
 from solver.case import Case, train_cases, uses_modal
-from solver.case.size import TimeGrid, static_positions, time_step_warning
+from solver.case.size import TimeGrid, passage_length, passage_time, rail_beta, static_positions, time_step_warning
 from solver.case.size import time_grid as case_time_grid
 from solver.model import Model, build_model
 from solver.model.irregularity import Irregularity, shortest_wavelength
@@ -162,6 +162,13 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact_min: float | 
         out.append({"code": "coarse_dt_irregularity",
                     "text": f"Δt exceeds a tenth of the period λ/v of the shortest irregularity wavelength "
                             f"λ = {wavelength:.3g} m: the wheel–rail forces from the irregularity are coarse"})
+    rail_dx = _rail_moment_step(model, speed, dt)
+    if rail_dx > RAIL_MOMENT_BETA_DX:
+        out.append({"code": "coarse_dx_rail_moment",
+                    "text": f"a wheel travels up to β_r Δx = {rail_dx:.2g} of the rail's decay length a step "
+                            f"(> {RAIL_MOMENT_BETA_DX}): the rail moment's peak, read where the wheels cross a rail "
+                            f"monitor, may be up to 2 % high with Wilson-θ (numerics, not physics); more steps "
+                            f"(analysis.time_steps or dt_max) to β_r Δx ≤ {RAIL_MOMENT_BETA_DX} mend it"})
     if contact_min is not None and contact_min < 0:
         out.append({"code": "contact_loss",
                     "text": "the wheel–rail contact force drops below zero over the bridges: "
@@ -171,6 +178,21 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact_min: float | 
                     "text": "the wheel–rail contact force drops below zero on the approaches (where wheels enter "
                             "and leave the modelled track, a model boundary), not over the bridges"})
     return out
+
+
+#: Largest β_r Δx (Δx a wheel's travel in a step) at which the rail moment read at the crossings is within
+#: 0.5 % (Wilson-θ reads high: 0.1–0.3 % at 0.075, up to 2.3 % at 0.15; the default rule gives at most 0.0875).
+RAIL_MOMENT_BETA_DX = 0.1
+
+
+def _rail_moment_step(model: Model, speed: float, dt: float) -> float:
+    """β_r Δx with Δx the farthest a wheel travels in a step at ``speed`` [m/s] (more if the train speeds up),
+    where rail moments are read at the crossings (:func:`solver.post.measure.surface_crossings`); else 0."""
+    case = model.case
+    if case.paper or case.track is None or not any(p.on == "rail" for p in model.monitors):
+        return 0.0
+    top = speed + max(case.analysis.acceleration, 0.0) * passage_time(case, speed, passage_length(case))
+    return rail_beta(case) * top * dt
 
 
 #: Losses of contact named one by one in a speed's warning (the rest are counted).

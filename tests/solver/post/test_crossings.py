@@ -128,3 +128,11 @@ def test_the_paper_preset_reads_its_series_only():
     assert history.crossings == {}
     assert solve_speed(model, 104.0)["monitors"]["rail_mid"]["moment"]["max"] == \
         history.monitors["rail_mid"]["moment"].max()
+
+
+def test_coarse_steps_for_the_rail_moment_are_named():
+    """β_r Δx = 0.15 (1500 steps) is warned about as numerics with its remedy; 0.075 (3000 steps) is not."""
+    coarse, fine = (solve_speed(build_model(parse_case(uniform_rail(n))), 5.0)["warnings"] for n in (1500, 3000))
+    [warning] = [w for w in coarse if w["code"] == "coarse_dx_rail_moment"]
+    assert "β_r Δx = 0.15" in warning["text"] and "numerics" in warning["text"] and "time_steps" in warning["text"]
+    assert not [w for w in fine if w["code"] == "coarse_dx_rail_moment"]
