@@ -136,3 +136,18 @@ def test_coarse_steps_for_the_rail_moment_are_named():
     [warning] = [w for w in coarse if w["code"] == "coarse_dx_rail_moment"]
     assert "β_r Δx = 0.15" in warning["text"] and "numerics" in warning["text"] and "time_steps" in warning["text"]
     assert not [w for w in fine if w["code"] == "coarse_dx_rail_moment"]
+
+
+def test_example_1_rail_moment_converges_where_the_steps_missed_it():
+    """Example 1, default model, 22 m/s: the rail moment's peak against the same run with 4× the steps.  Read at
+    the crossings it is within 0.3 % (measured 0.09 %); the steps alone were 2.5 % off there."""
+    d = copy.deepcopy(case_dict("lou2007-ex1-full"))
+    d.pop("preset")
+    d["monitors"] = [m for m in d["monitors"] if m["name"] == "rail_mid"]
+    model = build_model(parse_case(d))
+    steps = solve_speed(model, 22.0)["time_steps"]
+    d["analysis"].update(time_steps=4 * steps, force_time_steps=True)
+    fine = build_model(parse_case(d))
+    coarse_peak = solve_speed(model, 22.0)["monitors"]["rail_mid"]["moment"]["max"]
+    fine_peak = solve_speed(fine, 22.0)["monitors"]["rail_mid"]["moment"]["max"]
+    assert coarse_peak == pytest.approx(fine_peak, rel=3e-3)
