@@ -156,11 +156,18 @@ def crossing_moments(moment, x_lead, offset, contact, x):
     reading is within 2e-4 of Hetényi's P/(4β) on a uniform rail at β Δx = 0.15; with Wilson-θ a stepped state
     blends the wheel's positions over the stretched step, and the reading is high by 0.1–0.3 % at
     β Δx = 0.075 (the default rule's steps) and up to 2.3 % at β Δx = 0.15, where the steps alone are 3–7 %
-    low (tests/solver/post/test_crossings.py).  Returns the readings of the wheels that cross x [N m]."""
-    T = x_lead.size
-    out = np.empty(offset.size)
+    low (tests/solver/post/test_crossings.py).  A crossing whose samples reach as far as the next wheel's
+    (steps of more than a third to a half of the axles' spacing) is not read: its kink would not be the only
+    one.
+    Returns the readings of the wheels that cross x [N m]."""
+    T, W = x_lead.size, offset.size
+    out = np.empty(W)
     n = 0
-    for h in range(offset.size):
+    for h in range(W):
+        gap = np.inf  # to the nearest other wheel
+        for g in range(W):
+            if g != h:
+                gap = min(gap, abs(offset[g] - offset[h]))
         j = np.searchsorted(x_lead, x - offset[h])  # the wheel's first sample at or past x
         if j == 0 or j == T:
             continue
@@ -170,6 +177,8 @@ def crossing_moments(moment, x_lead, offset, contact, x):
         scale = d1 - d0
         inner = 0 < k < T - 2
         lo, hi = (k - 1, k + 3) if inner else (k, k + 2)
+        if max(x - x_lead[lo] - offset[h], x_lead[hi - 1] + offset[h] - x) >= gap:
+            continue
         S = np.zeros((3, 3))
         b = np.zeros(3)
         for i in range(lo, hi):

@@ -151,3 +151,15 @@ def test_example_1_rail_moment_converges_where_the_steps_missed_it():
     coarse_peak = solve_speed(model, 22.0)["monitors"]["rail_mid"]["moment"]["max"]
     fine_peak = solve_speed(fine, 22.0)["monitors"]["rail_mid"]["moment"]["max"]
     assert coarse_peak == pytest.approx(fine_peak, rel=3e-3)
+
+
+def test_no_reading_where_the_steps_reach_the_next_wheel():
+    """Two wheels 2 m apart sampled every 1.2 m: the four samples around one crossing reach the other wheel's
+    kink, so neither crossing is read (the peak is then the steps'); every 0.3 m both are, exactly."""
+    x, offset = 10.0, np.array([0.0, -2.0])
+    for dx, readings in ((1.2, []), (0.3, [1e4, 1e4])):
+        x_lead = np.arange(0.0, 20.0, dx) + 0.013
+        d = x_lead[:, None] + offset[None, :] - x
+        moment = np.sum(1e4 - 5e3 * np.abs(d), axis=1)
+        contact = np.full(d.shape, 1e4)
+        np.testing.assert_allclose(crossing_moments(moment, x_lead, offset, contact, x), readings, rtol=1e-12)
