@@ -32,7 +32,7 @@ from solver.model.modes import filter_cutoff_hz
 from solver.model.trains import train_summary
 from solver.post.convergence import convergence_block, convergence_cases, convergence_warnings, governing_runs
 from solver.post.envelope import envelope_document, speed_index, train_and_speed
-from solver.post.measure import Measurements, measure, peak_samples, surface_crossings
+from solver.post.measure import CROSSING_BETA_DX, Measurements, measure, peak_samples, surface_crossings
 from solver.post.results import results_document
 from solver.post.safety import running_safety, runs_of
 from solver.post.signal import lowpass
@@ -163,12 +163,13 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact_min: float | 
                     "text": f"Δt exceeds a tenth of the period λ/v of the shortest irregularity wavelength "
                             f"λ = {wavelength:.3g} m: the wheel–rail forces from the irregularity are coarse"})
     rail_dx = _rail_moment_step(model, speed, dt)
-    if rail_dx > RAIL_MOMENT_BETA_DX:
+    if rail_dx > CROSSING_BETA_DX:
         out.append({"code": "coarse_dx_rail_moment",
                     "text": f"a wheel travels up to β_r Δx = {rail_dx:.2g} of the rail's decay length a step "
-                            f"(> {RAIL_MOMENT_BETA_DX}): the rail moment's peak, read where the wheels cross a rail "
-                            f"monitor, may be up to 2 % high with Wilson-θ (numerics, not physics); more steps "
-                            f"(analysis.time_steps or dt_max) to β_r Δx ≤ {RAIL_MOMENT_BETA_DX} mend it"})
+                            f"(> {CROSSING_BETA_DX}): the rail moments' peaks are those of the steps, which miss "
+                            f"the peak under a wheel by up to {100 * min(rail_dx, 1.0):.2g} % and can be off either "
+                            f"way (numerics, not physics); more steps (analysis.time_steps or dt_max) to "
+                            f"β_r Δx ≤ {CROSSING_BETA_DX} mend it"})
     if contact_min is not None and contact_min < 0:
         out.append({"code": "contact_loss",
                     "text": "the wheel–rail contact force drops below zero over the bridges: "
@@ -180,14 +181,9 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact_min: float | 
     return out
 
 
-#: Largest β_r Δx (Δx a wheel's travel in a step) at which the rail moment read at the crossings is within
-#: 0.5 % (Wilson-θ reads high: 0.1–0.3 % at 0.075, up to 2.3 % at 0.15; the default rule gives at most 0.0875).
-RAIL_MOMENT_BETA_DX = 0.1
-
-
 def _rail_moment_step(model: Model, speed: float, dt: float) -> float:
     """β_r Δx with Δx the farthest a wheel travels in a step at ``speed`` [m/s] (more if the train speeds up),
-    where rail moments are read at the crossings (:func:`solver.post.measure.surface_crossings`); else 0."""
+    where rail moments are read (:func:`solver.post.measure.surface_crossings`); else 0."""
     case = model.case
     if case.paper or case.track is None or not any(p.on == "rail" for p in model.monitors):
         return 0.0
@@ -248,7 +244,7 @@ def static_measurements(model: Model, modal: bool = False) -> Measurements:
         wheel_x = x_lead[:, None] + model.vehicles.offset[None, :]
         loads = np.broadcast_to(model.vehicles.load, wheel_x.shape)
         series = static_series_modal(model, x_lead)
-        return Measurements(x_lead, series, loads, wheel_x, surface_crossings(model, series, x_lead, loads))
+        return Measurements(x_lead, series, loads, wheel_x, surface_crossings(model, series, x_lead, loads, True))
     import scipy.linalg  # here, not at import: the modal path needs no scipy
 
     motion = Motion(1.0, 0.0)  # x_lead = t: the positions stand in for time

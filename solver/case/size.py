@@ -164,14 +164,15 @@ def static_wheel_loads(m_w: float, m_t: float, m_c: float, L1: float, L2: float)
 
 def contact_time_step(case: Case, speed: float) -> float | None:
     """The largest Δt [s] Hertz contact allows at ``speed`` [m/s], or None (rigid contact, paper preset):
-    STEPS_PER_ELEMENT steps while a wheel crosses a rail element (the mesh excites the wheel–rail system at
-    v/l_r), and STEPS_PER_PERIOD per period of the stiffest wheelset (m_w) on its two Hertz springs
+    STEPS_PER_ELEMENT steps while a wheel crosses a rail element at the passage's top speed (the mesh excites the
+    wheel–rail system at v/l_r), and STEPS_PER_PERIOD per period of the stiffest wheelset (m_w) on its two Hertz springs
     (linearised at δ0: k_H = 2 · 3/2 · (P_h/2)^⅓ / G) in series with the rail on its bed (static point
     stiffness 2 k_rb/β_r)."""
     sprung = [block for block, _ in case.consist().vehicles if block.model != "moving_force"]
     if case.paper or not case.hertz or not sprung:
         return None  # (moving forces have no contact to resolve)
-    dt = rail_element_length(case) / (STEPS_PER_ELEMENT * speed) if case.track else math.inf
+    top = speed + max(case.analysis.acceleration, 0.0) * passage_time(case, speed, passage_length(case))
+    dt = rail_element_length(case) / (STEPS_PER_ELEMENT * top) if case.track else math.inf
     G = hertz_constant(case.wheel_radius)
     beta = rail_beta(case)
     for block in sprung:

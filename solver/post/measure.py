@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from solver.case.size import rail_beta
 from solver.model import Model, MonitorPoint
 from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes_over_time
@@ -99,6 +100,7 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
         contact = _hertz_contact(model, U, shapes, element, wheel_x, irregularity)
     else:
         contact = _contact(model, U, V, A, shapes, element, motion.speed(time), motion.a, x_lead, irregularity)
+    on_rail = contact  # every wheel on the running surface, the rail's continuation included (for the moments)
     if model.running_start < 0:  # the rail's continuation: report the modelled track only
         tol = 1e-9 * model.l_run
         contact = np.where((wheel_x >= -tol) & (wheel_x <= model.case.model_length + tol), contact, np.nan)
@@ -115,22 +117,33 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
         disp = Us[:, w] if w >= 0 else zero
         acc = As[:, w] if (w >= 0 and As is not None) else zero
         series[point.name] = {"displacement": disp, "acceleration": acc,
-                              "moment": _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(contact),
+                              "moment": _moment(point, Us, Vs, As, shapes, element, np.nan_to_num(on_rail),
                                                 structure)}
-    return Measurements(time, series, contact, wheel_x, surface_crossings(model, series, x_lead, contact))
+    return Measurements(time, series, contact, wheel_x, surface_crossings(model, series, x_lead, on_rail, static))
+
+
+#: Largest β_r Δx (Δx the leading axle's travel between two samples) at which rail moments are read at the
+#: crossings: from stepped states (the reading within 0.5 %; Wilson-θ reads high, +0.1–0.3 % at 0.075, +1 % at
+#: 0.13, +5 % at 0.25) and from the static reference's equilibria (within 0.15 % at 0.28, 1.7 % at 0.56).
+CROSSING_BETA_DX = 0.1
+STATIC_CROSSING_BETA_DX = 0.3
 
 
 def surface_crossings(model: Model, series: dict[str, dict[str, np.ndarray]], x_lead: np.ndarray,
-                      contact: np.ndarray) -> dict[str, np.ndarray]:
+                      contact: np.ndarray, static: bool = False) -> dict[str, np.ndarray]:
     """:func:`crossing_moments` of every monitor in ``series`` on the running surface (the rail, or a deck
     without track) at a node between two elements, the leading axle at ``x_lead``; none under the paper preset
-    or for a single instant.  (At a beam end or a joint between decks M = 0: no kink to read.)"""
+    or for a single instant.  (At a beam end or a joint between decks M = 0: no kink to read.)  Rail monitors
+    only where the samples are close enough for the fit: β_r Δx ≤ :data:`CROSSING_BETA_DX`, or
+    :data:`STATIC_CROSSING_BETA_DX` for the ``static`` reference; farther apart their peaks stay the steps'."""
     if model.case.paper or len(x_lead) < 2:
         return {}
+    limit = STATIC_CROSSING_BETA_DX if static else CROSSING_BETA_DX
+    rail = rail_beta(model.case) * float(np.max(np.diff(x_lead))) <= limit
     offset = model.vehicles.offset
     return {p.name: crossing_moments(series[p.name]["moment"], x_lead, offset, contact, p.x) for p in model.monitors
             if p.name in series and len(p.sides) == 2
-            and (p.on == "rail" or (p.on == "bridge" and model.case.track is None))}
+            and ((p.on == "rail" and rail) or (p.on == "bridge" and model.case.track is None))}
 
 
 def peak_samples(series: dict[str, np.ndarray], crossings: dict[str, np.ndarray], name: str,

@@ -11,6 +11,8 @@ from solver.case.size import (
     PRE_ROLL,
     contact_time_step,
     continuation,
+    passage_length,
+    passage_time,
     rail_beta,
     rail_element_length,
     time_grid,
@@ -64,3 +66,13 @@ def test_forced_steps_are_kept_with_a_warning_and_the_paper_keeps_its_own():
     paper = parse_case(case_dict("lou2007-ex1-full"))
     assert time_grid(paper, 104.0).n_passage == 2000 and time_grid(paper, 104.0).n_pre == 0
     assert time_step_warning(paper, 104.0) is None
+
+
+def test_an_accelerating_train_gets_four_steps_per_element_at_its_top_speed():
+    """+3 m/s² from 30 m/s: the train leaves the model at 49.1 m/s, and Δt still gives 4 steps per rail element
+    there (the rule at the initial speed gave 2.4)."""
+    case = parse_case(example1(acceleration=3.0))
+    grid = time_grid(case, 30.0)
+    top = 30.0 + 3.0 * passage_time(case, 30.0, passage_length(case))
+    assert top == pytest.approx(49.1, abs=0.1)
+    assert grid.dt <= rail_element_length(case) / (4 * top) * (1 + 1e-12)

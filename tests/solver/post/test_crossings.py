@@ -102,22 +102,28 @@ def test_no_reading_at_a_deck_end_or_a_joint(solution):
     assert peaks["mid"]["moment"]["max"] == max(history.monitors["mid"]["moment"].max(), history.crossings["mid"].max())
 
 
-@pytest.mark.parametrize("integrator, time_steps, tolerance", [
-    ({"method": "newmark", "beta": 0.25, "gamma": 0.5}, 1500, 2e-4),  # β Δx = 0.15
-    ({"method": "wilson_theta", "theta": 1.4}, 1500, 3e-2),
+@pytest.mark.parametrize("integrator, tolerance", [
+    ({"method": "newmark", "beta": 0.25, "gamma": 0.5}, 2e-4),
+    ({"method": "wilson_theta", "theta": 1.4}, 3e-2),
 ])
-def test_the_reading_is_exact_for_newmark_and_high_for_wilson_theta(integrator, time_steps, tolerance):
-    """At β Δx = 0.15 (twice the default rule's step): Newmark's stepped states are equilibria with the axle where
-    it is, and the reading is Hetényi's P/(4β) within 2e-4 (measured +1e-4); Wilson-θ's blend the axle's
-    positions over the stretched step and read high, within 3 % (measured +0.7 … +2.3 %; the steps alone are
-    3.2 % low)."""
-    d = uniform_rail(time_steps)
+def test_the_fit_is_exact_for_newmark_and_high_for_wilson_theta(integrator, tolerance):
+    """At β Δx = 0.15 (1500 steps, twice the default rule's step) the fit on its own: Newmark's stepped states are
+    equilibria with the axle where it is, and the reading is Hetényi's P/(4β) within 2e-4 (measured +1e-4);
+    Wilson-θ's blend the axle's positions over the stretched step and read high, within 3 % (measured +0.7 …
+    +2.3 %; the steps alone are 3.2 % low).  So the results read rail moments at the crossings only up to
+    β Δx = 0.1, and here keep the steps' peak."""
+    d = uniform_rail(1500)
     d["analysis"]["integrator"] = integrator
     model = build_model(parse_case(d))
     track = model.case.track
     beta = (track.bed.stiffness / (4 * track.rail.E * track.rail.I)) ** 0.25
     hetenyi = model.vehicles.load.max() / (4 * beta)
-    readings = solve_history(model, 5.0).crossings["rail"]
+    history = solve_history(model, 5.0)
+    assert "rail" not in history.crossings
+    offset = model.vehicles.offset
+    x_lead = history.wheel_x[:, 0] - offset[0]
+    readings = crossing_moments(history.monitors["rail"]["moment"], x_lead, offset, history.contact, 50.0)
+    assert readings.size == 4
     assert np.all(readings >= hetenyi * (1 - 1e-4)) and np.all(readings <= hetenyi * (1 + tolerance))
 
 
@@ -163,3 +169,18 @@ def test_no_reading_where_the_steps_reach_the_next_wheel():
         moment = np.sum(1e4 - 5e3 * np.abs(d), axis=1)
         contact = np.full(d.shape, 1e4)
         np.testing.assert_allclose(crossing_moments(moment, x_lead, offset, contact, x), readings, rtol=1e-12)
+
+
+def test_rail_monitors_at_the_ends_of_the_modelled_track_see_the_wheels_on_the_continuation():
+    """The rail continues beyond both ends of the modelled track; at its ends (x = 0 and 100 m) a rail monitor's
+    moment takes the wheels on the continuation into account as those inside do: on the uniform rail its static
+    and dynamic peaks are those 0.5 m inside, within 1e-4 and 0.5 %."""
+    d = uniform_rail(3000)
+    d["monitors"] = [{"name": name, "on": "rail", "x": x}
+                     for name, x in (("start", 0.0), ("inside", 0.5), ("end", 100.0), ("before_end", 99.5))]
+    model = build_model(parse_case(d))
+    static = static_reference(model)["monitors"]
+    peaks = solve_speed(model, 5.0)["monitors"]
+    for end, inside in (("start", "inside"), ("end", "before_end")):
+        assert static[end]["moment"]["static_max"] == pytest.approx(static[inside]["moment"]["static_max"], rel=1e-4)
+        assert peaks[end]["moment"]["max"] == pytest.approx(peaks[inside]["moment"]["max"], rel=5e-3)
