@@ -79,14 +79,14 @@ def solve_speed(model: Model, speed: float, path: Path = "woodbury",
         out = {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, series,
                grid.dt, crossings), "contact": contact, "contact_track": dict(contact), "running_safety": None,
                "solution": "modal"}
-        out["warnings"] = _speed_warnings(model, speed, grid.dt, contact["min"], contact["min"])
+        out["warnings"] = _speed_warnings(model, speed, grid.dt, contact, contact)
         return out
     m = solve_history(model, speed, path, irregularity)
     start, end = model.case.bridge_start, model.case.bridge_start + model.case.bridges_length
     on_track = np.isfinite(m.contact)
     over_bridges = on_track & (m.wheel_x >= start - 1e-9) & (m.wheel_x <= end + 1e-9)
     contact, contact_track = extremes_or_none(m.contact[over_bridges]), extremes_or_none(m.contact[on_track])
-    warnings = _speed_warnings(model, speed, grid.dt, contact["min"], contact_track["min"])
+    warnings = _speed_warnings(model, speed, grid.dt, contact, contact_track)
     if model.case.hertz:
         warnings += separation_warnings(model, m)
     return {"speed": speed, "dt": grid.dt, "time_steps": grid.n_total, "monitors": monitor_peaks(model, m.monitors,
@@ -144,9 +144,10 @@ def extremes_or_none(x: np.ndarray) -> dict:
     return extremes(x) if x.size else {"max": None, "min": None}
 
 
-def _speed_warnings(model: Model, speed: float, dt: float, contact_min: float | None,
-                    track_contact_min: float | None) -> list[dict]:
-    """Warnings at one speed, each ``{"code", "text"}``; the results document groups them over speeds."""
+def _speed_warnings(model: Model, speed: float, dt: float, contact: dict, track_contact: dict) -> list[dict]:
+    """Warnings at one speed, each ``{"code", "text"}``; the results document groups them over speeds
+    (``contact``, ``track_contact``: the extremes of the contact forces over the bridges and the modelled
+    track)."""
     step = time_step_warning(model.case, speed)
     out = [step] if step else []
     for mode in model.modes:
@@ -170,7 +171,17 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact_min: float | 
                             f"the peak under a wheel by up to {100 * min(rail_dx, 1.0):.2g} % and can be off either "
                             f"way (numerics, not physics); more steps (analysis.time_steps or dt_max) to "
                             f"β_r Δx ≤ {CROSSING_BETA_DX} mend it"})
-    if contact_min is not None and contact_min < 0:
+    contact_min, track_contact_min = contact["min"], track_contact["min"]
+    largest = max((abs(x) for x in (track_contact["min"], track_contact["max"]) if x is not None), default=0.0)
+    if largest > UNSTABLE_CONTACT * model.vehicles.load.max():
+        out.append({"code": "unstable_integration",
+                    "text": f"the wheel–rail forces reach {largest:.3g} N, over {UNSTABLE_CONTACT:g} times the "
+                            "largest static wheel load: the time integration has gone unstable (numerics, not "
+                            "physics; every result at this speed is meaningless).  Newmark without numerical "
+                            "damping (γ = 1/2) with the wheels glued to the rail (rigid contact) diverges where a "
+                            "wheel moves more than about a third of a rail element a step: use Wilson-θ "
+                            "(θ ≥ 1.37), Newmark with γ > 1/2, or more steps (analysis.time_steps)"})
+    elif contact_min is not None and contact_min < 0:
         out.append({"code": "contact_loss",
                     "text": "the wheel–rail contact force drops below zero over the bridges: "
                             "the no-separation assumption fails"})
@@ -189,6 +200,11 @@ def _rail_moment_step(model: Model, speed: float, dt: float) -> float:
         return 0.0
     top = speed + max(case.analysis.acceleration, 0.0) * passage_time(case, speed, passage_length(case))
     return rail_beta(case) * top * dt
+
+
+#: Contact forces beyond this many times the largest static wheel load mean the integration has gone unstable
+#: (a wheel's dynamic force is a few times its load at most).
+UNSTABLE_CONTACT = 100.0
 
 
 #: Losses of contact named one by one in a speed's warning (the rest are counted).

@@ -19,7 +19,7 @@ from solver.post.safety import UNLOADING_FILTER_HZ
 from solver.post.signal import lowpass
 from solver.solve.integrators import StepRule
 from solver.solve.woodbury import march_woodbury
-from solver.sweep import solve_history, time_grid
+from solver.sweep import solve_history, solve_speed, time_grid
 
 
 def small_case(model: str = "full", n_vehicles: int = 1, span: float = 12.0, approach: float = 6.0,
@@ -187,3 +187,20 @@ def _filtered_error(relative: np.ndarray, x: np.ndarray, time: np.ndarray) -> fl
     deck = (x[on] >= 6.0) & (x[on] <= 18.0)
     filtered = lowpass(relative[on], time[1] - time[0], UNLOADING_FILTER_HZ)
     return float(np.max(np.abs(filtered[deck] - 1)))
+
+
+@pytest.mark.parametrize("time_steps, unstable", [(2000, True), (4000, False)])
+def test_an_unstable_integration_is_named_as_numerics(time_steps, unstable):
+    """Example 1's default model with rigid contact and Newmark's average acceleration (no numerical damping): with
+    2000 steps (a wheel moves 0.59 of a rail element a step) the forces grow without bound (≈ 1e22 N at 70 m/s),
+    and the warning says the integration is unstable instead of blaming the no-separation assumption; with 4000
+    (0.29) the run stays bounded and no such warning is given."""
+    d = copy.deepcopy(case_dict("lou2007-ex1-full"))
+    d.pop("preset")
+    d["contact"] = {"model": "rigid"}
+    d["analysis"].update(time_steps=time_steps, integrator={"method": "newmark"})
+    d["monitors"] = [m for m in d["monitors"] if m["name"] == "bridge_mid"]
+    codes = [w["code"] for w in solve_speed(build_model(parse_case(d)), 70.0)["warnings"]]
+    assert ("unstable_integration" in codes) == unstable
+    if unstable:
+        assert "contact_loss" not in codes
