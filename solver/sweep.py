@@ -22,7 +22,7 @@ from typing import Literal
 import numpy as np
 
 from solver.case import Case, train_cases, uses_modal
-from solver.case.size import TimeGrid, passage_length, passage_time, rail_beta, static_positions, time_step_warning
+from solver.case.size import TimeGrid, rail_beta, static_positions, time_step_warning, top_speed
 from solver.case.size import time_grid as case_time_grid
 from solver.model import Model, build_model
 from solver.model.irregularity import Irregularity, shortest_wavelength
@@ -95,12 +95,11 @@ def solve_speed(model: Model, speed: float, path: Path = "woodbury",
 
 
 def monitor_peaks(model: Model, series: dict[str, dict[str, np.ndarray]], dt: float,
-                  crossings: dict[str, np.ndarray] | None = None) -> dict:
+                  crossings: dict[str, np.ndarray]) -> dict:
     """Per monitor the extremes of its series (``displacement``, ``moment``: max and min; ``acceleration``:
     max |a|, and on a deck also max |a| low-pass filtered at max(30 Hz, 1.5 f1, f3) of its bridge); a
     monitor's moment at the instants wheels cross it (``crossings``, :func:`solver.post.measure.crossing_moments`)
     counts towards its max."""
-    crossings = crossings or {}
     points = {p.name: p for p in model.monitors}
     monitors = {}
     for name, s in series.items():
@@ -172,7 +171,7 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact: dict, track_
                             f"way (numerics, not physics); more steps (analysis.time_steps or dt_max) to "
                             f"β_r Δx ≤ {CROSSING_BETA_DX} mend it"})
     contact_min, track_contact_min = contact["min"], track_contact["min"]
-    largest = max((abs(x) for x in (track_contact["min"], track_contact["max"]) if x is not None), default=0.0)
+    largest = max((abs(x) for x in (track_contact_min, track_contact["max"]) if x is not None), default=0.0)
     if largest > UNSTABLE_CONTACT * model.vehicles.load.max():
         out.append({"code": "unstable_integration",
                     "text": f"the wheel–rail forces reach {largest:.3g} N, over {UNSTABLE_CONTACT:g} times the "
@@ -198,8 +197,7 @@ def _rail_moment_step(model: Model, speed: float, dt: float) -> float:
     case = model.case
     if case.paper or case.track is None or not any(p.on == "rail" for p in model.monitors):
         return 0.0
-    top = speed + max(case.analysis.acceleration, 0.0) * passage_time(case, speed, passage_length(case))
-    return rail_beta(case) * top * dt
+    return rail_beta(case) * top_speed(case, speed) * dt
 
 
 #: Contact forces beyond this many times the largest static wheel load mean the integration has gone unstable

@@ -97,6 +97,11 @@ def passage_time(case: Case, speed: float, distance: float) -> float:
     return (-speed + math.sqrt(speed * speed + 2 * a * distance)) / a
 
 
+def top_speed(case: Case, speed: float) -> float:
+    """The fastest the train runs during the passage from ``speed`` [m/s] (more if it speeds up) [m/s]."""
+    return speed + max(case.analysis.acceleration, 0.0) * passage_time(case, speed, passage_length(case))
+
+
 def passage_length(case: Case) -> float:
     """From the leading axle at x = 0 until the trailing axle leaves the model [m]."""
     return case.model_length + case.consist().length
@@ -171,8 +176,7 @@ def contact_time_step(case: Case, speed: float) -> float | None:
     sprung = [block for block, _ in case.consist().vehicles if block.model != "moving_force"]
     if case.paper or not case.hertz or not sprung:
         return None  # (moving forces have no contact to resolve)
-    top = speed + max(case.analysis.acceleration, 0.0) * passage_time(case, speed, passage_length(case))
-    dt = rail_element_length(case) / (STEPS_PER_ELEMENT * top) if case.track else math.inf
+    dt = rail_element_length(case) / (STEPS_PER_ELEMENT * top_speed(case, speed)) if case.track else math.inf
     G = hertz_constant(case.wheel_radius)
     beta = rail_beta(case)
     for block in sprung:

@@ -12,10 +12,9 @@ Shared by both solution paths and by the static reference.
   it peaks when a wheel crosses the point, between two steps, and the steps miss the peak by up to
   β Δx of it (Δx the distance a wheel travels in a step; 7.5 % at β_r = 1.4 /m and Δx = 5.4 cm).  Each
   crossing of a node between two elements is read from the four steps around it (:func:`crossing_moments`),
-  and the moment's peaks
-  (``max``, the static reference's ``static_max``) include these readings (:func:`peak_samples`); the series
-  stays as stepped.
-  Not under the paper preset, whose peaks are those of the series.
+  and the moment's peaks (``max``, the static reference's ``static_max``) include these readings
+  (:func:`peak_samples`); the series stays as stepped.  Not under the paper preset, whose peaks are those of
+  the series.
 * Contact force of wheel h (N, compression positive):
   R_h = P_h − m_w ÿ_w − k_p (y_w − y_pt) − c_p (ẏ_w − ẏ_pt) with
   y_w = N q + r, ẏ_w = N q̇ + v N′q + v r′,
@@ -171,8 +170,7 @@ def crossing_moments(moment, x_lead, offset, contact, x):
     β Δx = 0.075 (the default rule's steps) and up to 2.3 % at β Δx = 0.15, where the steps alone are 3–7 %
     low (tests/solver/post/test_crossings.py).  A crossing whose samples reach as far as the next wheel's
     (steps of more than a third to a half of the axles' spacing) is not read: its kink would not be the only
-    one.
-    Returns the readings of the wheels that cross x [N m]."""
+    one.  Returns the readings of the wheels that cross x [N m]."""
     T, W = x_lead.size, offset.size
     out = np.empty(W)
     n = 0
@@ -212,6 +210,7 @@ def crossing_moments(moment, x_lead, offset, contact, x):
             out[n] = m
             n += 1
     return out[:n]
+
 
 def _hertz_contact(model, U, shapes, element, wheel_x, irregularity):
     """R[t, h] of the wheelsets' Hertz springs (module docstring); P_h for bare axle forces."""
