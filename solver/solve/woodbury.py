@@ -38,9 +38,9 @@ for the pairs of a wheel that has moved to another element; the second within a 
 δ + G R(δ) = δ⁰ — Newton on W unknowns, J = I + G diag(dR/dδ), until no force changes by more than
 1e-10 of the largest P_h; then x_s = x_s⁰ + Σ_j R_j A_ss0⁻¹N_jᵀ (the table's rows over their windows) and
 x_v = x_v⁰ − Σ_j R_j A_vv⁻¹ e_w,j.  The rail's continuation beyond the modelled track is solved only near the
-wheels (:func:`solved_rows`): far ahead of the train and far behind it the rail is at rest and keeps its state
-(every reported peak of Example 1 changes by less than 2e-10; the direct path solves every row, and the two
-agree to 1e-8, tests/solver/solve/test_paths_agree.py).
+wheels (:func:`solved_rows`): far ahead of the train the rail is at rest, and far behind it it is clamped at rest
+(:func:`_clamp_behind`; every reported peak of Example 1 changes by less than 2e-10 at the rule's steps; the
+direct path solves every row, and the two agree to 1e-8, tests/solver/solve/test_paths_agree.py).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from solver.case.size import rail_beta
+from solver.case.size import STEPS_PER_ELEMENT, rail_beta
 from solver.model import Model
 from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes
@@ -81,13 +81,19 @@ def banded_factor(A: sp.spmatrix) -> tuple[np.ndarray, int]:
     import scipy.linalg  # here, not at import: the modal path needs no scipy
 
     ab, u = banded_upper(A)
-    cb = scipy.linalg.cholesky_banded(ab, lower=False)
-    n = cb.shape[1]
-    F = np.zeros((n, u + 1))
-    for k in range(u + 1):
-        F[: n - k, k] = cb[u - k, k:]
+    F = band_rows(scipy.linalg.cholesky_banded(ab, lower=False))
     F[:, 0] = 1.0 / F[:, 0]
     return F, u
+
+
+def band_rows(ab: np.ndarray) -> np.ndarray:
+    """Upper banded storage ``ab[u + i − j, j]`` (LAPACK's) by rows: ``X[i, k] = ab[u − k, i + k]`` (k = 0..u), zero
+    past the matrix's end."""
+    u, n = ab.shape[0] - 1, ab.shape[1]
+    X = np.zeros((n, u + 1))
+    for k in range(u + 1):
+        X[: n - k, k] = ab[u - k, k:]
+    return X
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
@@ -476,14 +482,15 @@ def _block_product(blocks, x, out):
 
 
 @njit(cache=True, nogil=True)
-def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr, S, reach, table, solved,
+def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr, A_rows, S, reach, table, solved,
                  Mv, Cv, Av_inv, wheel_block, wheelset, load, G, delta0, irr, has_irr, tol, u0, v0s, a0,
                  keep, r_rec, U, V, A, R_rec):
     """The step loop with Hertz contact (module docstring): u, u̇, ü of the DOFs ``keep`` at every step into
     U, V, A, and the contact force of every wheel at every step (from the state then, r_rec the irregularity
-    under each wheel) into R_rec.  ``S`` is A_ss0's scaled factor (:func:`scaled_factor`).  Each step solves
-    the structure DOFs of :func:`solved_rows` (``solved``: its arrays); the others keep their state.  Returns
-    the number of steps whose Newton iteration did not converge."""
+    under each wheel) into R_rec.  ``S`` is A_ss0's scaled factor (:func:`scaled_factor`), ``A_rows`` A_ss0 by
+    rows (:func:`band_rows`).  Each step solves the structure DOFs of :func:`solved_rows` (``solved``: its arrays):
+    ahead of them the rail is at rest, behind them it is clamped at rest (:func:`_clamp_behind`, which re-makes
+    rows of ``S``).  Returns the number of steps whose Newton iteration did not converge."""
     n = a0.size
     n_v = n - n_s
     nb = Mv.shape[1] if Mv.shape[0] > 0 else 1
@@ -511,6 +518,7 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     element_lo, element_hi, track_lo, track_hi, behind, ahead = solved
     dx = correction_coefficients(c)  # the state and history terms per unit of x_contact
     row_lo, row_hi = 0, 0  # the rows solved: never again those left behind, always the modelled track's
+    U_cut = np.zeros_like(S)  # the factor's rows re-made at a cut (:func:`_clamp_behind`)
     d_free, delta, R, kH = np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz), np.zeros(n_hz)
     for i in range(n_hz):
         delta[i] = delta0[hz[i]]
@@ -526,7 +534,10 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
         for h in range(W):
             if element[h] >= 0:
                 e_lo, e_hi = min(e_lo, element[h] - behind), max(e_hi, element[h] + ahead)
-        row_lo = max(row_lo, element_lo[max(e_lo, 0)])
+        cut = max(row_lo, element_lo[max(e_lo, 0)])
+        if cut > row_lo:
+            _clamp_behind(A_rows, S, reach, u, v, a, hM, hC, row_lo, cut, U_cut)
+            row_lo = cut
         row_hi = max(row_hi, element_hi[min(e_hi, n_el - 1)] + 1)
         x_free[row_lo:row_hi + u_band] = 0.0
         for h in range(W):  # bare axle forces: P_h on the rail
@@ -627,6 +638,51 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     return failed
 
 
+#: Rows of the factor re-made at a cut agree with those it had when CUT_AGREEMENT × U_ii bounds every change.
+CUT_AGREEMENT = 1e-14
+
+
+@njit(cache=True, nogil=True)
+def _clamp_behind(A_rows, S, reach, u, v, a, hM, hC, lo, cut, U_cut):
+    """Clamp the rows [lo, cut), which the passes leave from now on, at rest: their state and history terms set to
+    zero, and the rows of the scaled factor ``S`` from ``cut`` on re-made as those of A_ss0[cut:, cut:] (Cholesky,
+    row by row over the profile ``reach``, in ``U_cut``) until they agree with the rows ``S`` had (the factor of
+    the matrix before the cut: a cut's effect on the factor decays along the band).
+
+    Passes that merely start at ``cut`` with the rows of the whole matrix's factor solve the Schur complement
+    A22 − A21 A11⁻¹ A12 instead, the rows behind condensed into the solved ones: those rows then respond within
+    each step and are thrown away after it, and the discarded response feeds energy back into the rail (Example
+    1's default model with 0.375 m rail elements and 20 steps per element diverged at 150 m/s)."""
+    for i in range(lo, cut):
+        u[i] = v[i] = a[i] = hM[i] = hC[i] = 0.0
+    n, w = S.shape[0], S.shape[1] - 1
+    agreeing = 0
+    for i in range(cut, n):
+        d = A_rows[i, 0]
+        for k in range(max(cut, i - w), i):
+            if i - k <= reach[k]:
+                d -= U_cut[k, i - k] * U_cut[k, i - k]
+        U_ii = np.sqrt(d)
+        U_cut[i, 0] = U_ii
+        for m in range(1, reach[i] + 1):
+            j = i + m
+            x = A_rows[i, m]
+            for k in range(max(cut, j - w), i):
+                if j - k <= reach[k]:
+                    x -= U_cut[k, i - k] * U_cut[k, j - k]
+            U_cut[i, m] = x / U_ii
+        before = 1.0 / np.sqrt(S[i, 0])  # U_ii of the rows S had
+        change = abs(before - U_ii)
+        for m in range(1, reach[i] + 1):
+            change = max(change, abs(S[i, m] * before - U_cut[i, m]))
+        S[i, 0] = 1.0 / (U_ii * U_ii)
+        for m in range(1, reach[i] + 1):
+            S[i, m] = U_cut[i, m] / U_ii
+        agreeing = agreeing + 1 if change <= CUT_AGREEMENT * U_ii else 0
+        if agreeing > w:
+            break
+
+
 @njit(cache=True)
 def _record(u, v, a, keep, t, v0, accel, offset, l, running_dofs, n_s, wheelset, load, G, delta0, r, shapes,
             element, U, V, A, R):
@@ -648,22 +704,26 @@ def _record(u, v, a, keep, t, v0, accel, offset, l, running_dofs, n_s, wheelset,
 QUIET_DECAY = 30.0
 
 
-def solved_rows(model: Model, speed: float) -> tuple:
-    """Which structure rows the Hertz kernel solves at a step, at most ``speed`` [m/s]: those of the modelled
-    track always; on the rail's continuation (the rail on its bed over rigid ground, beyond the modelled track)
-    only those within ``ahead`` running elements in front of the leading wheel and ``behind`` behind the last
-    one.  Beyond, the continuation is at rest and keeps its state:
+def solved_rows(model: Model, speed: float, dt: float) -> tuple:
+    """Which structure rows the Hertz kernel solves at a step of ``dt`` [s], at most ``speed`` [m/s]: those of
+    the modelled track always; on the rail's continuation (the rail on its bed over rigid ground, beyond the
+    modelled track) only those within ``ahead`` running elements in front of the leading wheel and ``behind``
+    behind the last one.  Beyond, the continuation is at rest (clamped there once the train has left it):
 
     * ahead, a wheel's deflection of the rail decays as e^−β x, β = β_r √(1 − (v/v_cr)²) (the rail on its bed,
       v_cr = (4 k_rb E_r I_r / m_r²)^¼), so ahead = QUIET_DECAY/β;
     * behind, the wake of the passage decays in time at c_rb/(2 m_r) (the rail's own damping left out), so
-      behind = max(ahead, v · QUIET_DECAY · 2 m_r / c_rb).
+      behind = max(ahead, v · QUIET_DECAY · 2 m_r / c_rb);
+    * both times n_e/STEPS_PER_ELEMENT where the steps are finer than the contact rule's, n_e = l_r/(v Δt) steps
+      per rail element: the waves the wheels' crossing of rail nodes sends along the rail above its cut-off
+      frequency (at v/l_r) travel further than the static decay, the less the integrator damps them, i.e. the
+      more steps it takes per element.
 
-    (e^−30 ≈ 1e-13; the waves the wheels' crossing of rail nodes sends along the rail above its cut-off
-    frequency travel further, and what is cut of them moves Example 1's peaks by less than 2e-10.)  Without a
-    bed, without its damping or from 0.9 v_cr every row is solved.  Returns the kernel's arrays
-    (lowest and highest structure DOF of each running element, the modelled track's first and last running
-    element, behind, ahead)."""
+    (e^−30 ≈ 1e-13; what is cut of those waves moves Example 1's peaks by less than 2e-10 at the rule's steps
+    and by less than 1e-9 at 4× them, where the distances without the factor moved them by 2e-6.)  Without a
+    bed, without its damping or from 0.9 v_cr every row is solved.  Returns the kernel's arrays (lowest and
+    highest structure DOF of each running element, the modelled track's first and last running element,
+    behind, ahead)."""
     element_hi = model.running_dofs.max(axis=1)  # (fixed DOFs are −1)
     element_lo = np.where(model.running_dofs >= 0, model.running_dofs, np.iinfo(np.int64).max).min(axis=1)
     n_el = model.running_dofs.shape[0]
@@ -676,9 +736,10 @@ def solved_rows(model: Model, speed: float) -> tuple:
         m_r = track.rail.mass_per_length
         v_cr = (4 * track.bed.stiffness * track.rail.E * track.rail.I / m_r ** 2) ** 0.25
         if speed < 0.9 * v_cr:
-            ahead_m = QUIET_DECAY / (beta * np.sqrt(1 - (speed / v_cr) ** 2))
-            behind_m = max(ahead_m, speed * QUIET_DECAY * 2 * m_r / track.bed.damping)
-            ahead, behind = (int(np.ceil(x / model.l_run)) for x in (ahead_m, behind_m))
+            waves = max(1.0, model.l_run / (speed * dt * STEPS_PER_ELEMENT))
+            ahead_m = waves * QUIET_DECAY / (beta * np.sqrt(1 - (speed / v_cr) ** 2))
+            behind_m = max(ahead_m, waves * speed * QUIET_DECAY * 2 * m_r / track.bed.damping)
+            ahead, behind = (min(n_el, int(np.ceil(x / model.l_run))) for x in (ahead_m, behind_m))
     return element_lo, element_hi, first, last, behind, ahead
 
 
@@ -778,6 +839,7 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     F, _ = banded_factor(A_ss0)
     reach = profile_reach(F)
     table = running_table(model, F, reach)
+    A_rows = band_rows(banded_upper(A_ss0)[0])
     Av_inv = vehicle_inverse(model, c0, c1)
     t0, n_all = -pre_steps * rule.dt, pre_steps + n_steps
     irr, has_irr = _wheel_irregularity(model, motion, rule, n_all, irregularity, t0)
@@ -793,9 +855,9 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
         irregularity(motion.position(t_rec)[:, None] + veh.offset[None, :])[0], (n_all + 1, veh.n_wheels)))
     G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
     failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
-                          model.n_structure, MC_csr, scaled_factor(F), reach, table,
-                          solved_rows(model, max(motion.speed(t0), motion.speed(t0 + n_all * rule.dt))), veh.blocks_M,
-                          veh.blocks_C, Av_inv,
+                          model.n_structure, MC_csr, A_rows, scaled_factor(F), reach, table,
+                          solved_rows(model, max(motion.speed(t0), motion.speed(t0 + n_all * rule.dt)), rule.dt),
+                          veh.blocks_M, veh.blocks_C, Av_inv,
                           veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
                           TOLERANCE * veh.load.max(), u0, v0, a0, keep, r_rec, history.U, history.V, history.A,
                           history.contact)

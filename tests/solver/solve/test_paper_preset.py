@@ -1,7 +1,8 @@
 """The paper preset (issue 9, item 3): the shipped paper cases carry ``"preset": "paper"`` and give the numbers
-of the release before the default model (main at 23b1ee8) — stored here to 17 digits, compared to 1e-12, the
-car-body acceleration to 1e-11 (a kernel's summation order moves the last bits: 1e-13 in displacements, and up
-to 2e-12 in the car body's largest |a|, a second difference in time read at one step) —
+of the release before the default model (main at 23b1ee8) — stored here to 17 digits, compared to 1e-10 (a
+kernel's summation order and the build of numpy, scipy and numba move the last bits: 1e-13 in displacements on
+the machine that stored them, up to 7e-12 on a fresh install of numpy 2.4.6, scipy 1.17.1 and numba 0.68.1;
+up to 2e-12 in the car body's largest |a|, a second difference in time read at one step) —
 and the preset means rigid contact, the rail meshed like the decks, no continuation and the case's steps."""
 
 import copy
@@ -36,8 +37,7 @@ def test_the_paper_preset_reproduces_the_previous_numbers(name, speed):
            result["contact"]["max"], result["contact"]["min"], result["contact_track"]["max"],
            result["contact_track"]["min"])
     reference = REFERENCE[(name, speed)]
-    assert got[:4] + got[5:] == pytest.approx(reference[:4] + reference[5:], rel=1e-12, abs=0)
-    assert got[4] == pytest.approx(reference[4], rel=1e-11, abs=0)
+    assert got == pytest.approx(reference, rel=1e-10, abs=0)
 
 
 def test_the_paper_preset_is_the_paper_model():

@@ -15,6 +15,7 @@ from solver import build_model, parse_case, solve_speed
 from solver.model.irregularity import sinusoid, smooth
 from solver.solve import woodbury
 from solver.solve.woodbury import solved_rows
+from solver.sweep import time_grid
 
 SPEEDS = (50.0, 100.0)
 TIME_STEPS = 400
@@ -162,12 +163,14 @@ def test_the_hertz_variants_leave_the_quiet_continuation_out():
     that they do leave rows out, at the start (ahead of the train) and at the end (behind it), with the margins
     of the rule: 30/β ahead, β = β_r √(1 − (v/v_cr)²), and max(that, v · 30 · 2 m_r / c_rb) behind."""
     model = build_model(parse_case(VARIANTS["hertz-full-track-newmark"][0]))
-    element_lo, element_hi, first, last, behind, ahead = solved_rows(model, SPEEDS[1])
+    dt = time_grid(model, SPEEDS[1]).dt
+    element_lo, element_hi, first, last, behind, ahead = solved_rows(model, SPEEDS[1], dt)
     track = model.case.track
     beta = (track.bed.stiffness / (4 * track.rail.E * track.rail.I)) ** 0.25
     v_cr = (4 * track.bed.stiffness * track.rail.E * track.rail.I / track.rail.mass_per_length ** 2) ** 0.25
-    expected_ahead = 30 / (beta * math.sqrt(1 - (SPEEDS[1] / v_cr) ** 2))
-    expected_behind = max(expected_ahead, SPEEDS[1] * 30 * 2 * track.rail.mass_per_length / track.bed.damping)
+    waves = max(1.0, model.l_run / (4 * SPEEDS[1] * dt))  # the steps per rail element beyond the rule's 4
+    expected_ahead = waves * 30 / (beta * math.sqrt(1 - (SPEEDS[1] / v_cr) ** 2))
+    expected_behind = max(expected_ahead, waves * SPEEDS[1] * 30 * 2 * track.rail.mass_per_length / track.bed.damping)
     assert ahead == math.ceil(expected_ahead / model.l_run) and behind == math.ceil(expected_behind / model.l_run)
     n_el = element_lo.size
     start, end = ((model.running_offset + x_lead) / model.l_run for x_lead in (0.0, model.passage_length))
@@ -180,7 +183,7 @@ def test_no_continuation_row_is_left_out_without_bed_damping():
     case = copy.deepcopy(VARIANTS["hertz-full-track-newmark"][0])
     case["track"]["bed"]["damping"] = 0.0
     model = build_model(parse_case(case))
-    *_, behind, ahead = solved_rows(model, SPEEDS[1])
+    *_, behind, ahead = solved_rows(model, SPEEDS[1], time_grid(model, SPEEDS[1]).dt)
     assert behind == ahead == model.running_dofs.shape[0]
 
 
@@ -192,13 +195,49 @@ def test_leaving_the_quiet_continuation_out_changes_no_peak_of_example_1(monkeyp
     case.pop("preset")
     model = build_model(parse_case(case))
     fast = peaks(solve_speed(model, 150.0))
-    every_row = solved_rows(model, 150.0)
+    every_row = solved_rows(model, 150.0, time_grid(model, 150.0).dt)
     assert every_row[4] < model.running_dofs.shape[0]  # the rule leaves rows out here
     n_el = model.running_dofs.shape[0]
-    monkeypatch.setattr(woodbury, "solved_rows", lambda model, speed: (*every_row[:4], n_el, n_el))
+    monkeypatch.setattr(woodbury, "solved_rows", lambda model, speed, dt: (*every_row[:4], n_el, n_el))
     full = peaks(solve_speed(model, 150.0))
     assert fast.keys() == full.keys()
     for quantity in full:
         for key, value in full[quantity].items():
             if value is not None:
                 assert abs(fast[quantity][key] - value) <= 1e-9 * abs(value), (quantity, key)
+
+
+def test_the_rail_left_behind_is_clamped_at_rest(monkeypatch):
+    """Fine steps on coarse rail elements (0.375 m, 30 steps per element at 150 m/s, one vehicle on a 12 m deck):
+    the continuation the train has left is clamped at rest (woodbury._clamp_behind).  Solved from the cut on with
+    the whole matrix's factor, those rows were condensed into the solved ones, and what they were given back each
+    step made the run diverge (Newton failed in 119 of the 4000 steps).  With the rule's distances cut to
+    those of the static decay (the factor for the waves left out, so that rows are cut at all), the run stays
+    within 1e-4 of solving every row; with the rule's distances within 1e-8."""
+    case = copy.deepcopy(case_dict("lou2007-ex1-full"))
+    case.pop("preset")
+    case["train"]["n_vehicles"] = 1
+    case["track"]["left_approach"] = case["track"]["right_approach"] = 6.0
+    case["bridges"] = [dict(case["bridges"][0], spans=[12.0])]
+    case["monitors"] = [{"name": "bridge_mid", "on": "bridge", "x": 12.0},
+                        {"name": "rail_mid", "on": "rail", "x": 12.0}]
+    case["mesh"]["rail_element_length"] = 0.375
+    case["analysis"].update(time_steps=4000, force_time_steps=True)
+    model = build_model(parse_case(case))
+    speed = 150.0
+    dt = time_grid(model, speed).dt
+    assert model.l_run / (speed * dt) > 25  # steps per rail element
+    rule = solved_rows(model, speed, dt)
+    n_el = model.running_dofs.shape[0]
+    static = solved_rows(model, speed, model.l_run / (4 * speed))  # the distances of the static decay alone
+    assert static[4] < rule[4] and static[4] < n_el  # rows are cut behind the train
+    runs = {}
+    for name, rows in (("static", static), ("rule", rule), ("every row", (*rule[:4], n_el, n_el))):
+        monkeypatch.setattr(woodbury, "solved_rows", lambda model, speed, dt, rows=rows: rows)
+        runs[name] = peaks(solve_speed(model, speed))
+    for name, tolerance in (("static", 1e-4), ("rule", 1e-8)):
+        for quantity, block in runs["every row"].items():
+            for key, value in block.items():
+                if value is not None:
+                    assert runs[name][quantity][key] == pytest.approx(value, rel=tolerance, abs=1e-12), (
+                        name, quantity, key)
