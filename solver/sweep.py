@@ -22,7 +22,15 @@ from typing import Literal
 import numpy as np
 
 from solver.case import Case, train_cases, uses_modal
-from solver.case.size import TimeGrid, rail_beta, static_positions, time_step_warning, top_speed
+from solver.case.size import (
+    CROSSING_BETA_DX,
+    TimeGrid,
+    crossings_readable,
+    rail_beta,
+    static_positions,
+    time_step_warning,
+    top_speed,
+)
 from solver.case.size import time_grid as case_time_grid
 from solver.model import Model, build_model
 from solver.model.irregularity import Irregularity, shortest_wavelength
@@ -32,7 +40,7 @@ from solver.model.modes import filter_cutoff_hz
 from solver.model.trains import train_summary
 from solver.post.convergence import convergence_block, convergence_cases, convergence_warnings, governing_runs
 from solver.post.envelope import envelope_document, speed_index, train_and_speed
-from solver.post.measure import CROSSING_BETA_DX, Measurements, measure, peak_samples, surface_crossings
+from solver.post.measure import Measurements, measure, peak_samples, surface_crossings
 from solver.post.results import results_document
 from solver.post.safety import running_safety, runs_of
 from solver.post.signal import lowpass
@@ -163,7 +171,7 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact: dict, track_
                     "text": f"Δt exceeds a tenth of the period λ/v of the shortest irregularity wavelength "
                             f"λ = {wavelength:.3g} m: the wheel–rail forces from the irregularity are coarse"})
     rail_dx = _rail_moment_step(model, speed, dt)
-    if rail_dx > CROSSING_BETA_DX:
+    if not crossings_readable(rail_dx):
         out.append({"code": "coarse_dx_rail_moment",
                     "text": f"a wheel travels up to β_r Δx = {rail_dx:.2g} of the rail's decay length a step "
                             f"(> {CROSSING_BETA_DX}): the rail moments' peaks are those of the steps, which miss "

@@ -12,8 +12,9 @@ Rules used (docs/theory.md, "Entry and exit", "Rail mesh", "Time step"):
   track by the train's length and a run-out of 7/β_r (:func:`continuation`), so every wheel is on rail during
   the whole passage;
 * time step: ``analysis.time_steps`` equal steps over the passage, more where Δt_max asks, more where the
-  contact model asks (:func:`contact_time_step`, unless ``force_time_steps`` or the paper preset), plus the free
-  vibration tail (:func:`time_grid`);
+  contact model asks (:func:`contact_time_step`: 4 steps per rail element, β_r Δx ≤ 0.1 and 10 steps per period
+  of a wheelset on its springs; unless ``force_time_steps`` or the paper preset), plus the free vibration tail
+  (:func:`time_grid`);
 * memory of the static reference (once per case): the loads and displacements of every structure DOF at every
   train position, Δx = l/10 apart (:func:`static_positions`), a few copies of each (``STATIC_COPIES``);
 * memory of one speed: the state history u, u̇, ü at every step (3 (N + 1) doubles per DOF kept: every DOF,
@@ -33,8 +34,11 @@ from solver.case.schema import Case
 DOUBLE = 8  # bytes
 VEHICLE_DOF = 6  # DOF of one vehicle with rigid contact (car body y, θ; two bogies y, θ) [-]
 WHEELS_PER_VEHICLE = 4  # and, with Hertz contact, as many wheelset DOFs
-#: Largest β_r·l_r of the default rail mesh: the static deflection under a wheel anywhere in an element is
-#: then within 0.5 % of Hetényi's Pβ/2k (tests/solver/model/test_track.py).
+#: Largest β_r·l_r of the default rail mesh: the static deflection under a wheel anywhere in an element is then
+#: within 0.15 % of Hetényi's Pβ/2k (cubic Hermite elements on the consistent bed; 0.5 % is reached at 0.53,
+#: tests/solver/model/test_track.py).  The margin is for the wheels: the rail's stiffness varies along an element
+#: by as much, and at the mesh frequency v/l_r the contact forces amplify it — on a uniform track at 200 m/s the
+#: raw contact force strays 0.78 % from P at β_r·l_r = 0.30 (Example 1's default) and 2.1 % at 0.42.
 BETA_L_MAX = 0.35
 #: The rail continues beyond the train by RUN_OUT/β_r: a rail end's effect on the nearest wheel is e^−7 < 1e-3.
 RUN_OUT = 7.0
@@ -42,6 +46,12 @@ RUN_OUT = 7.0
 #: STEPS_PER_PERIOD steps per period of a wheelset on its Hertz springs over the rail on its bed.
 STEPS_PER_ELEMENT = 4
 STEPS_PER_PERIOD = 10
+#: Largest β_r Δx (Δx the leading axle's travel between two samples) at which rail moments are read at the
+#: crossings (solver.post.measure.surface_crossings): from stepped states (the reading within 0.5 %; Wilson-θ
+#: reads high, +0.1–0.3 % at 0.075, +1 % at 0.13, +5 % at 0.25) and from the static reference's equilibria
+#: (within 0.15 % at 0.28, 1.7 % at 0.56).  Hertz contact's time-step rule keeps β_r Δx within the first.
+CROSSING_BETA_DX = 0.1
+STATIC_CROSSING_BETA_DX = 0.3
 #: Outside the paper preset the train rolls PRE_ROLL seconds on the rail's continuation before t = 0 (leading
 #: axle at x = 0), from the static equilibrium there, so that the start-up has died out when the passage begins.
 PRE_ROLL = 0.1
@@ -167,26 +177,37 @@ def static_wheel_loads(m_w: float, m_t: float, m_c: float, L1: float, L2: float)
             (m_w + m_t / 2 + m_c / 2 * L1 / (L1 + L2)) * GRAVITY)
 
 
+def crossings_readable(beta_dx: float, limit: float = CROSSING_BETA_DX) -> bool:
+    """Whether samples β_r Δx = ``beta_dx`` apart are close enough to read the rail moment at the crossings."""
+    return beta_dx <= limit * (1 + 1e-9)
+
+
 def contact_time_step(case: Case, speed: float) -> float | None:
-    """The largest Δt [s] Hertz contact allows at ``speed`` [m/s], or None (rigid contact, paper preset):
-    STEPS_PER_ELEMENT steps while a wheel crosses a rail element at the passage's top speed (the mesh excites the
-    wheel–rail system at v/l_r), and STEPS_PER_PERIOD per period of the stiffest wheelset (m_w) on its two Hertz springs
-    (linearised at δ0: k_H = 2 · 3/2 · (P_h/2)^⅓ / G) in series with the rail on its bed (static point
-    stiffness 2 k_rb/β_r)."""
+    """The largest Δt [s] the contact model allows at ``speed`` [m/s], or None (the paper preset, moving forces,
+    rigid contact without track).  At the passage's top speed, with track: STEPS_PER_ELEMENT steps while a wheel
+    crosses a rail element (the mesh excites the wheel–rail system at v/l_r; a wheel glued to the rail, rigid
+    contact, follows its curvature v²N″, which jumps at every node) and a wheel's travel a step
+    Δx ≤ CROSSING_BETA_DX/β_r (the rail moment read where the wheels cross); with Hertz contact, also
+    STEPS_PER_PERIOD per period of the stiffest wheelset (m_w) on its two Hertz springs (linearised at δ0:
+    k_H = 2 · 3/2 · (P_h/2)^⅓ / G) in series with the rail on its bed (static point stiffness 2 k_rb/β_r)."""
     sprung = [block for block, _ in case.consist().vehicles if block.model != "moving_force"]
-    if case.paper or not case.hertz or not sprung:
+    if case.paper or not sprung:
         return None  # (moving forces have no contact to resolve)
-    dt = rail_element_length(case) / (STEPS_PER_ELEMENT * top_speed(case, speed)) if case.track else math.inf
-    G = hertz_constant(case.wheel_radius)
     beta = rail_beta(case)
-    for block in sprung:
-        g = block.geometry
-        m_w, m_t, m_c = block.wheelset.mass, block.bogie.mass, block.car_body.mass
-        for P in static_wheel_loads(m_w, m_t, m_c, g.L1, g.L2):  # each bogie's
-            k_H = 2 * 1.5 * (P / 2) ** (1 / 3) / G  # two wheels, dR/dδ at δ0 = G (P/2)^⅔
-            k = 1 / (1 / k_H + beta / (2 * case.track.bed.stiffness)) if beta > 0 and case.track else k_H
-            dt = min(dt, 2 * math.pi * math.sqrt(m_w / k) / STEPS_PER_PERIOD)
-    return dt
+    dt = math.inf
+    if case.track:
+        dx = rail_element_length(case) / STEPS_PER_ELEMENT
+        dt = (min(dx, CROSSING_BETA_DX / beta) if beta > 0 else dx) / top_speed(case, speed)
+    if case.hertz:
+        G = hertz_constant(case.wheel_radius)
+        for block in sprung:
+            g = block.geometry
+            m_w, m_t, m_c = block.wheelset.mass, block.bogie.mass, block.car_body.mass
+            for P in static_wheel_loads(m_w, m_t, m_c, g.L1, g.L2):  # each bogie's
+                k_H = 2 * 1.5 * (P / 2) ** (1 / 3) / G  # two wheels, dR/dδ at δ0 = G (P/2)^⅔
+                k = 1 / (1 / k_H + beta / (2 * case.track.bed.stiffness)) if beta > 0 and case.track else k_H
+                dt = min(dt, 2 * math.pi * math.sqrt(m_w / k) / STEPS_PER_PERIOD)
+    return dt if math.isfinite(dt) else None
 
 
 def time_grid(case: Case, speed: float) -> TimeGrid:
@@ -214,8 +235,11 @@ def time_step_warning(case: Case, speed: float) -> dict | None:
     asked, needed = case_steps(case, speed), math.ceil(T / rule - 1e-9)
     if needed <= asked:
         return None
-    why = (f"Δt ≤ {rule * 1e3:.3g} ms: {STEPS_PER_ELEMENT} steps per rail element of {rail_element_length(case):.4g} m "
-           f"and {STEPS_PER_PERIOD} per period of a wheelset on its Hertz springs")
+    rules = [f"{STEPS_PER_ELEMENT} steps per rail element of {rail_element_length(case):.4g} m and a wheel's "
+             f"travel a step within {CROSSING_BETA_DX:g}/β_r"] if case.track else []
+    if case.hertz:
+        rules.append(f"{STEPS_PER_PERIOD} steps per period of a wheelset on its Hertz springs")
+    why = f"Δt ≤ {rule * 1e3:.3g} ms: {', '.join(rules)}"
     if case.analysis.force_time_steps:
         return {"code": "coarse_dt_contact", "text": (
             f"the case's {asked} steps (Δt = {T / asked * 1e3:.3g} ms) are kept (force_time_steps) although the "

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from solver.case.size import rail_beta
+from solver.case.size import CROSSING_BETA_DX, STATIC_CROSSING_BETA_DX, crossings_readable, rail_beta
 from solver.model import Model, MonitorPoint
 from solver.model.irregularity import Irregularity, smooth
 from solver.model.kinematics import Motion, wheel_shapes_over_time
@@ -121,13 +121,6 @@ def measure(model: Model, U: np.ndarray, V: np.ndarray | None, A: np.ndarray | N
     return Measurements(time, series, contact, wheel_x, surface_crossings(model, series, x_lead, on_rail, static))
 
 
-#: Largest β_r Δx (Δx the leading axle's travel between two samples) at which rail moments are read at the
-#: crossings: from stepped states (the reading within 0.5 %; Wilson-θ reads high, +0.1–0.3 % at 0.075, +1 % at
-#: 0.13, +5 % at 0.25) and from the static reference's equilibria (within 0.15 % at 0.28, 1.7 % at 0.56).
-CROSSING_BETA_DX = 0.1
-STATIC_CROSSING_BETA_DX = 0.3
-
-
 def surface_crossings(model: Model, series: dict[str, dict[str, np.ndarray]], x_lead: np.ndarray,
                       contact: np.ndarray, static: bool = False) -> dict[str, np.ndarray]:
     """:func:`crossing_moments` of every monitor in ``series`` on the running surface (the rail, or a deck
@@ -138,7 +131,7 @@ def surface_crossings(model: Model, series: dict[str, dict[str, np.ndarray]], x_
     if model.case.paper or len(x_lead) < 2:
         return {}
     limit = STATIC_CROSSING_BETA_DX if static else CROSSING_BETA_DX
-    rail = rail_beta(model.case) * float(np.max(np.diff(x_lead))) <= limit
+    rail = crossings_readable(rail_beta(model.case) * float(np.max(np.diff(x_lead))), limit)
     offset = model.vehicles.offset
     return {p.name: crossing_moments(series[p.name]["moment"], x_lead, offset, contact, p.x) for p in model.monitors
             if p.name in series and len(p.sides) == 2

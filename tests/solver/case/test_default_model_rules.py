@@ -8,6 +8,7 @@ from conftest import case_dict
 from solver import parse_case
 from solver.case.size import (
     BETA_L_MAX,
+    CROSSING_BETA_DX,
     PRE_ROLL,
     contact_time_step,
     continuation,
@@ -50,9 +51,11 @@ def test_the_time_step_resolves_the_rail_elements_and_the_wheelset_on_its_spring
     grid = time_grid(case, speed)
     rule = contact_time_step(case, speed)
     assert grid.dt <= rule * (1 + 1e-12)
-    assert rule == pytest.approx(min(rail_element_length(case) / (4 * speed), rule))
-    if speed >= 60:  # the elements govern: 4 steps per rail element crossed
-        assert rule == pytest.approx(rail_element_length(case) / (4 * speed))
+    travel = min(rail_element_length(case) / 4, CROSSING_BETA_DX / rail_beta(case))  # [m] a step
+    assert travel == pytest.approx(1.5 / 28)  # 4 steps per element (β_r Δx = 0.075 ≤ 0.1)
+    assert rule == pytest.approx(min(travel / speed, rule))
+    if speed >= 60:  # the rail governs: a wheel's travel a step
+        assert rule == pytest.approx(travel / speed)
     else:  # the wheelset on its Hertz springs: a tenth of ≈ 20 ms
         assert rule == pytest.approx(2.0e-3, rel=0.05)
     assert abs(grid.n_pre * grid.dt - PRE_ROLL) <= grid.dt  # (one step less where the continuation ends)
@@ -68,11 +71,12 @@ def test_forced_steps_are_kept_with_a_warning_and_the_paper_keeps_its_own():
     assert time_step_warning(paper, 104.0) is None
 
 
-def test_an_accelerating_train_gets_four_steps_per_element_at_its_top_speed():
-    """+3 m/s² from 30 m/s: the train leaves the model at 49.1 m/s, and Δt still gives 4 steps per rail element
-    there (the rule at the initial speed gave 2.4)."""
+def test_an_accelerating_train_gets_the_rule_s_steps_at_its_top_speed():
+    """+3 m/s² from 30 m/s: the train leaves the model at 49.1 m/s, and Δt still gives 4 steps per rail element and
+    β_r Δx ≤ 0.1 there (the rule at the initial speed gave 2.4 steps per element)."""
     case = parse_case(example1(acceleration=3.0))
     grid = time_grid(case, 30.0)
     top = 30.0 + 3.0 * passage_time(case, 30.0, passage_length(case))
     assert top == pytest.approx(49.1, abs=0.1)
     assert grid.dt <= rail_element_length(case) / (4 * top) * (1 + 1e-12)
+    assert rail_beta(case) * top * grid.dt <= CROSSING_BETA_DX * (1 + 1e-12)

@@ -6,6 +6,8 @@ import pytest
 from conftest import case_dict
 
 from solver import build_model, parse_case, solve_history, solve_speed, static_reference
+from solver.case.size import BETA_L_MAX
+from solver.model.elements import beam_stiffness, consistent_mass, hermite
 
 #: Rail monitors of the Hetényi model: mid-embankment and mid-bridge, 30 m apart.
 EMBANKMENT_X, BRIDGE_X = 20.0, 50.0
@@ -129,3 +131,35 @@ def test_vehicle_on_near_rigid_smooth_track_stays_at_rest(model_name, speed):
     assert acc < 1e-6 and disp < 1e-8 and contact < 1e-4, (acc, disp, contact)
     softer = vehicle_motion(rigid_track_model(model_name, 1e3), speed)
     assert softer[0] / acc == pytest.approx(1e3, rel=0.05)  # linear in the track's compliance: ≈ 0 for the right reason
+
+
+def uniform_rail_deflection(beta_l: float, xi: float) -> float:
+    """Static deflection under a unit point load at ξ (0..1) of an element in the middle of Example 1's rail on
+    its bed, 30/β long each way (cubic Hermite elements of β_r·l_r = ``beta_l`` with the consistent bed matrix of
+    solver.model.elements), over Hetényi's β/(2k)."""
+    k, EI = 131.6e6, 206e9 * 4.074e-5  # Table 2
+    beta = (k / (4 * EI)) ** 0.25
+    l = beta_l / beta
+    n_el = 2 * int(np.ceil(30 / beta_l))
+    K = np.zeros((2 * n_el + 2, 2 * n_el + 2))
+    element = beam_stiffness(EI, l) + consistent_mass(k, l)
+    for e in range(n_el):
+        K[2 * e:2 * e + 4, 2 * e:2 * e + 4] += element
+    shapes = np.zeros((3, 4))
+    hermite(xi * l, l, shapes)
+    mid = slice(n_el, n_el + 4)  # the DOFs of element n_el/2
+    f = np.zeros(K.shape[0])
+    f[mid] = shapes[0]
+    u = np.linalg.solve(K, f)
+    return float(shapes[0] @ u[mid]) / (beta / (2 * k))
+
+
+@pytest.mark.parametrize("beta_l, largest", [(BETA_L_MAX, 0.00154), (0.5, 0.00418), (0.6, 0.00687)])
+def test_the_deflection_under_a_wheel_anywhere_in_an_element_against_hetenyi(beta_l, largest):
+    """Issue 9, item 4: at β_r·l_r = BETA_L_MAX (0.35) the static deflection under a wheel anywhere in an element
+    is within 0.5 % of Hetényi's Pβ/2k, with a margin (0.15 %, at mid-element); 0.5 % is reached at 0.53, passed
+    at 0.6 (the margin is for the contact forces: solver.case.size.BETA_L_MAX)."""
+    errors = [abs(uniform_rail_deflection(beta_l, xi) - 1) for xi in np.linspace(0.0, 1.0, 11)]
+    assert max(errors) == pytest.approx(largest, rel=0.01)
+    assert max(errors) == pytest.approx(abs(uniform_rail_deflection(beta_l, 0.5) - 1), rel=1e-9)  # at mid-element
+    assert (max(errors) <= 0.005) == (beta_l <= 0.53)

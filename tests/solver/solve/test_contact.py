@@ -189,18 +189,24 @@ def _filtered_error(relative: np.ndarray, x: np.ndarray, time: np.ndarray) -> fl
     return float(np.max(np.abs(filtered[deck] - 1)))
 
 
-@pytest.mark.parametrize("time_steps, unstable", [(2000, True), (4000, False)])
-def test_an_unstable_integration_is_named_as_numerics(time_steps, unstable):
+@pytest.mark.parametrize("time_steps, force, unstable", [(2000, True, True), (4000, True, False), (2000, False, False)])
+def test_an_unstable_integration_is_named_as_numerics(time_steps, force, unstable):
     """Example 1's default model with rigid contact and Newmark's average acceleration (no numerical damping): with
-    2000 steps (a wheel moves 0.59 of a rail element a step) the forces grow without bound (≈ 1e22 N at 70 m/s),
-    and the warning says the integration is unstable instead of blaming the no-separation assumption; with 4000
-    (0.29) the run stays bounded and no such warning is given."""
+    2000 steps kept (force_time_steps; a wheel moves 0.59 of a rail element a step) the forces grow without bound
+    (≈ 1e22 N at 70 m/s), and the warning says the integration is unstable instead of blaming the no-separation
+    assumption; with 4000 (0.29) the run stays bounded and no such warning is given.  Not forced, the 2000 steps
+    are refined by the contact model's rule (4 steps per rail element) and say so."""
     d = copy.deepcopy(case_dict("lou2007-ex1-full"))
     d.pop("preset")
     d["contact"] = {"model": "rigid"}
-    d["analysis"].update(time_steps=time_steps, integrator={"method": "newmark"})
+    d["analysis"].update(time_steps=time_steps, integrator={"method": "newmark"}, force_time_steps=force)
     d["monitors"] = [m for m in d["monitors"] if m["name"] == "bridge_mid"]
-    codes = [w["code"] for w in solve_speed(build_model(parse_case(d)), 70.0)["warnings"]]
+    model = build_model(parse_case(d))
+    result = solve_speed(model, 70.0)
+    codes = [w["code"] for w in result["warnings"]]
     assert ("unstable_integration" in codes) == unstable
     if unstable:
         assert "contact_loss" not in codes
+    assert ("dt_refined" in codes) == (not force)
+    refined = np.ceil(model.passage_length / (model.l_run / 4) - 1e-9)  # 4 steps per rail element (0.054 m a step)
+    assert result["time_steps"] == (time_steps if force else refined) and refined > 4000
