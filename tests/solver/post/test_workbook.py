@@ -62,7 +62,7 @@ def test_the_summary_has_the_checks_in_m_s_and_km_h(envelope):
             assert row[6] == pytest.approx(item["speed"] * KMH)
     assert rows[head + 1][8] == items[0]["train"]
     f1 = next(r for r in rows if r[0] == 0)[1]
-    assert f1 == envelope["bridge_modes"][0]["frequency_hz"][0]
+    assert f1 == pytest.approx(envelope["bridge_modes"][0]["frequency_hz"][0], rel=1e-15)  # (the cell keeps 16 digits)
 
 
 def test_text_that_looks_like_a_formula_stays_text(envelope):
