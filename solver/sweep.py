@@ -187,7 +187,8 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact: dict, track_
                             "physics; every result at this speed is meaningless).  Newmark without numerical "
                             "damping (γ = 1/2) with the wheels glued to the rail (rigid contact) diverges where a "
                             "wheel moves more than about a third of a rail element a step: use Wilson-θ "
-                            "(θ ≥ 1.37), Newmark with γ > 1/2, or more steps (analysis.time_steps)"})
+                            "(θ ≥ 1.37), Newmark with γ > 1/2, or more steps (leave them to the contact model's "
+                            "rule: no analysis.force_time_steps)"})
     elif contact_min is not None and contact_min < 0:
         out.append({"code": "contact_loss",
                     "text": "the wheel–rail contact force drops below zero over the bridges: "

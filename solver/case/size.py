@@ -49,7 +49,7 @@ STEPS_PER_PERIOD = 10
 #: Largest β_r Δx (Δx the leading axle's travel between two samples) at which rail moments are read at the
 #: crossings (solver.post.measure.surface_crossings): from stepped states (the reading within 0.5 %; Wilson-θ
 #: reads high, +0.1–0.3 % at 0.075, +1 % at 0.13, +5 % at 0.25) and from the static reference's equilibria
-#: (within 0.15 % at 0.28, 1.7 % at 0.56).  Hertz contact's time-step rule keeps β_r Δx within the first.
+#: (within 0.15 % at 0.28, 1.7 % at 0.56).  The contact model's time-step rule keeps β_r Δx within the first.
 CROSSING_BETA_DX = 0.1
 STATIC_CROSSING_BETA_DX = 0.3
 #: Outside the paper preset the train rolls PRE_ROLL seconds on the rail's continuation before t = 0 (leading
@@ -108,8 +108,10 @@ def passage_time(case: Case, speed: float, distance: float) -> float:
 
 
 def top_speed(case: Case, speed: float) -> float:
-    """The fastest the train runs during the passage from ``speed`` [m/s] (more if it speeds up) [m/s]."""
-    return speed + max(case.analysis.acceleration, 0.0) * passage_time(case, speed, passage_length(case))
+    """The fastest the train runs from ``speed`` [m/s] over the record, the passage and the free-vibration tail
+    (more if it speeds up) [m/s]."""
+    record = passage_time(case, speed, passage_length(case)) + case.analysis.free_vibration_time
+    return speed + max(case.analysis.acceleration, 0.0) * record
 
 
 def passage_length(case: Case) -> float:

@@ -638,8 +638,9 @@ def _march_hertz(c, t0, n_steps, v0, accel, offset, l, running_dofs, n_s, MC_csr
     return failed
 
 
-#: Rows of the factor re-made at a cut agree with those it had when CUT_AGREEMENT × U_ii bounds every change.
-CUT_AGREEMENT = 1e-14
+#: Rows of the factor re-made at a cut agree with those it had when CUT_AGREEMENT × the row's largest entry bounds
+#: every change (LAPACK's rows and the recursion's differ by up to 1e-12 of it where the rows have converged).
+CUT_AGREEMENT = 1e-11
 
 
 @njit(cache=True, nogil=True)
@@ -672,13 +673,14 @@ def _clamp_behind(A_rows, S, reach, u, v, a, hM, hC, lo, cut, U_cut):
                     x -= U_cut[k, i - k] * U_cut[k, j - k]
             U_cut[i, m] = x / U_ii
         before = 1.0 / np.sqrt(S[i, 0])  # U_ii of the rows S had
-        change = abs(before - U_ii)
+        change, scale = abs(before - U_ii), U_ii
         for m in range(1, reach[i] + 1):
             change = max(change, abs(S[i, m] * before - U_cut[i, m]))
+            scale = max(scale, abs(U_cut[i, m]))
         S[i, 0] = 1.0 / (U_ii * U_ii)
         for m in range(1, reach[i] + 1):
             S[i, m] = U_cut[i, m] / U_ii
-        agreeing = agreeing + 1 if change <= CUT_AGREEMENT * U_ii else 0
+        agreeing = agreeing + 1 if change <= CUT_AGREEMENT * scale else 0
         if agreeing > w:
             break
 
@@ -704,26 +706,27 @@ def _record(u, v, a, keep, t, v0, accel, offset, l, running_dofs, n_s, wheelset,
 QUIET_DECAY = 30.0
 
 
-def solved_rows(model: Model, speed: float, dt: float) -> tuple:
-    """Which structure rows the Hertz kernel solves at a step of ``dt`` [s], at most ``speed`` [m/s]: those of
-    the modelled track always; on the rail's continuation (the rail on its bed over rigid ground, beyond the
-    modelled track) only those within ``ahead`` running elements in front of the leading wheel and ``behind``
-    behind the last one.  Beyond, the continuation is at rest (clamped there once the train has left it):
+def solved_rows(model: Model, slowest: float, fastest: float, dt: float) -> tuple:
+    """Which structure rows the Hertz kernel solves at a step of ``dt`` [s], the train at ``slowest`` to
+    ``fastest`` [m/s]: those of the modelled track always, and of the rail's continuation (the rail on its bed
+    over rigid ground, beyond the modelled track) those within ``ahead`` running elements of the decks' ends, in
+    front of the leading wheel, and ``behind`` behind the last one.  Beyond, the continuation is at rest (clamped
+    there once the train has left it):
 
-    * ahead, a wheel's deflection of the rail decays as e^−β x, β = β_r √(1 − (v/v_cr)²) (the rail on its bed,
-      v_cr = (4 k_rb E_r I_r / m_r²)^¼), so ahead = QUIET_DECAY/β;
+    * ahead, a wheel's (or a deck end's) deflection of the rail decays as e^−β x, β = β_r √(1 − (v/v_cr)²) (the
+      rail on its bed, v_cr = (4 k_rb E_r I_r / m_r²)^¼), so ahead = QUIET_DECAY/β;
     * behind, the wake of the passage decays in time at c_rb/(2 m_r) (the rail's own damping left out), so
       behind = max(ahead, v · QUIET_DECAY · 2 m_r / c_rb);
     * both times n_e/STEPS_PER_ELEMENT where the steps are finer than the contact rule's, n_e = l_r/(v Δt) steps
-      per rail element: the waves the wheels' crossing of rail nodes sends along the rail above its cut-off
-      frequency (at v/l_r) travel further than the static decay, the less the integrator damps them, i.e. the
-      more steps it takes per element.
+      per rail element at the slowest: the waves the wheels' crossing of rail nodes sends along the rail above
+      its cut-off frequency (at v/l_r) travel further than the static decay, the less the integrator damps them,
+      i.e. the more steps it takes per element.
 
     (e^−30 ≈ 1e-13; what is cut of those waves moves Example 1's peaks by less than 2e-10 at the rule's steps
-    and by less than 1e-9 at 4× them, where the distances without the factor moved them by 2e-6.)  Without a
-    bed, without its damping or from 0.9 v_cr every row is solved.  Returns the kernel's arrays (lowest and
-    highest structure DOF of each running element, the modelled track's first and last running element,
-    behind, ahead)."""
+    and by less than 3e-9 at 2× and 4× them, where the distances without the factor moved them by 2e-6.)  Without
+    a bed, without its damping, from 0.9 v_cr, or where the rows kept do not reach past the decks' DOFs, every row
+    is solved.  Returns the kernel's arrays (lowest and highest structure DOF of each running element, the first
+    and last running element always solved, behind, ahead)."""
     element_hi = model.running_dofs.max(axis=1)  # (fixed DOFs are −1)
     element_lo = np.where(model.running_dofs >= 0, model.running_dofs, np.iinfo(np.int64).max).min(axis=1)
     n_el = model.running_dofs.shape[0]
@@ -731,15 +734,23 @@ def solved_rows(model: Model, speed: float, dt: float) -> tuple:
     last = min(n_el - 1, first + int(round(model.case.model_length / model.l_run)) - 1)
     track = model.case.track
     beta = rail_beta(model.case)
-    behind = ahead = n_el
-    if track is not None and beta > 0 and track.bed.damping > 0:
-        m_r = track.rail.mass_per_length
-        v_cr = (4 * track.bed.stiffness * track.rail.E * track.rail.I / m_r ** 2) ** 0.25
-        if speed < 0.9 * v_cr:
-            waves = max(1.0, model.l_run / (speed * dt * STEPS_PER_ELEMENT))
-            ahead_m = waves * QUIET_DECAY / (beta * np.sqrt(1 - (speed / v_cr) ** 2))
-            behind_m = max(ahead_m, waves * speed * QUIET_DECAY * 2 * m_r / track.bed.damping)
-            ahead, behind = (min(n_el, int(np.ceil(x / model.l_run))) for x in (ahead_m, behind_m))
+    every_row = element_lo, element_hi, first, last, n_el, n_el
+    if track is None or beta == 0 or track.bed.damping == 0:
+        return every_row
+    m_r = track.rail.mass_per_length
+    v_cr = (4 * track.bed.stiffness * track.rail.E * track.rail.I / m_r ** 2) ** 0.25
+    if fastest >= 0.9 * v_cr:
+        return every_row
+    waves = max(1.0, model.l_run / (slowest * dt * STEPS_PER_ELEMENT))
+    ahead_m = waves * QUIET_DECAY / (beta * np.sqrt(1 - (fastest / v_cr) ** 2))
+    behind_m = max(ahead_m, waves * fastest * QUIET_DECAY * 2 * m_r / track.bed.damping)
+    ahead, behind = (min(n_el, int(np.ceil(x / model.l_run))) for x in (ahead_m, behind_m))
+    deck = np.concatenate([e.own for e in model.elements if e.beam > 0])
+    deck_lo, deck_hi = deck[deck >= 0].min(), deck.max()
+    first = max(0, min(first, int(np.argmax(element_hi >= deck_lo)) - ahead))
+    last = min(n_el - 1, max(last, int(np.flatnonzero(element_lo <= deck_hi)[-1]) + ahead))
+    if element_lo[first] > deck_lo or element_hi[last] < deck_hi:
+        return every_row
     return element_lo, element_hi, first, last, behind, ahead
 
 
@@ -854,9 +865,11 @@ def _march_woodbury_hertz(model: Model, motion: Motion, rule: StepRule, n_steps:
     r_rec = np.ascontiguousarray(np.broadcast_to(
         irregularity(motion.position(t_rec)[:, None] + veh.offset[None, :])[0], (n_all + 1, veh.n_wheels)))
     G = veh.hertz_G if veh.hertz_G is not None else np.zeros(veh.n_wheels)
+    start, end = motion.speed(t0), motion.speed(t0 + n_all * rule.dt)
+    speeds = (min(start, end), max(start, end))
     failed = _march_hertz(c, t0, n_all, motion.v0, motion.a, model.running_offset, model.l_run, model.running_dofs,
                           model.n_structure, MC_csr, A_rows, scaled_factor(F), reach, table,
-                          solved_rows(model, max(motion.speed(t0), motion.speed(t0 + n_all * rule.dt)), rule.dt),
+                          solved_rows(model, *speeds, rule.dt),
                           veh.blocks_M, veh.blocks_C, Av_inv,
                           veh.wheel_block, veh.wheelset, veh.load, G, veh.delta0, irr, has_irr,
                           TOLERANCE * veh.load.max(), u0, v0, a0, keep, r_rec, history.U, history.V, history.A,

@@ -5,7 +5,7 @@ import copy
 import pytest
 from conftest import case_dict
 
-from solver import parse_case
+from solver import build_model, parse_case
 from solver.case.size import (
     BETA_L_MAX,
     CROSSING_BETA_DX,
@@ -19,6 +19,7 @@ from solver.case.size import (
     time_grid,
     time_step_warning,
 )
+from solver.sweep import solve_history
 
 
 def example1(**analysis) -> dict:
@@ -80,3 +81,41 @@ def test_an_accelerating_train_gets_the_rule_s_steps_at_its_top_speed():
     assert top == pytest.approx(49.1, abs=0.1)
     assert grid.dt <= rail_element_length(case) / (4 * top) * (1 + 1e-12)
     assert rail_beta(case) * top * grid.dt <= CROSSING_BETA_DX * (1 + 1e-12)
+
+
+def test_a_coarse_rail_gets_steps_within_a_tenth_of_its_decay_length():
+    """Rail elements of 0.375 m (β_r·l_r = 0.53): 4 steps per element would move a wheel β_r Δx = 0.13 a step,
+    too far to read the rail moment where the wheels cross; the rule keeps it at 0.1 and says why."""
+    d = example1()
+    d["mesh"]["rail_element_length"] = 0.375
+    case = parse_case(d)
+    assert contact_time_step(case, 150.0) * 150.0 == pytest.approx(0.1 / rail_beta(case), rel=1e-12)
+    assert "within 0.1/β_r" in time_step_warning(case, 150.0)["text"]
+
+
+def test_rigid_contact_takes_the_track_s_rules_and_none_without_track():
+    rigid = example1()
+    rigid["contact"] = {"model": "rigid"}
+    case = parse_case(rigid)
+    assert contact_time_step(case, 150.0) == pytest.approx(rail_element_length(case) / (4 * 150.0), rel=1e-12)
+    warning = time_step_warning(case, 150.0)
+    assert warning["code"] == "dt_refined" and "Hertz" not in warning["text"]
+    start = rigid["track"]["left_approach"]
+    rigid["track"] = None
+    rigid["monitors"] = [dict(m, x=m["x"] - start) for m in rigid["monitors"] if m["on"] == "bridge"]
+    assert contact_time_step(parse_case(rigid), 150.0) is None
+
+
+def test_an_accelerating_train_s_free_vibration_tail_keeps_the_rail_moment_readable():
+    """+1 m/s² with a 0.5 s tail after the passage, on 0.375 m rail elements (where 0.1/β_r governs the step): the
+    train keeps speeding up in the tail, and the rule takes that speed, so the rail moment is still read at the
+    crossings (it was not, and no warning said so: the moment's peak 3.8 % low)."""
+    d = example1(acceleration=1.0, free_vibration_time=0.5, time_steps=10)
+    d["mesh"]["rail_element_length"] = 0.375
+    d["monitors"] = [m for m in d["monitors"] if m["name"] == "rail_mid"]
+    case = parse_case(d)
+    grid = time_grid(case, 60.0)
+    end = passage_time(case, 60.0, passage_length(case)) + 0.5
+    assert rail_beta(case) * (60.0 + end) * grid.dt <= CROSSING_BETA_DX * (1 + 1e-9)
+    history = solve_history(build_model(case), 60.0)
+    assert history.crossings["rail_mid"].size > 0

@@ -1,8 +1,8 @@
 """The paper preset (issue 9, item 3): the shipped paper cases carry ``"preset": "paper"`` and give the numbers
 of the release before the default model (main at 23b1ee8) — stored here to 17 digits, compared to 1e-10 (a
-kernel's summation order and the build of numpy, scipy and numba move the last bits: 1e-13 in displacements on
-the machine that stored them, up to 7e-12 on a fresh install of numpy 2.4.6, scipy 1.17.1 and numba 0.68.1;
-up to 2e-12 in the car body's largest |a|, a second difference in time read at one step) —
+kernel's summation order and the build of numpy, scipy and numba move the last bits: on the machine that stored
+them 1e-13 in displacements and 2e-12 in the car body's largest |a|, a second difference in time read at one
+step; on a fresh install of numpy 2.4.6, scipy 1.17.1 and numba 0.68.1 up to 7e-12 and 3.6e-11) —
 and the preset means rigid contact, the rail meshed like the decks, no continuation and the case's steps."""
 
 import copy

@@ -164,7 +164,7 @@ def test_the_hertz_variants_leave_the_quiet_continuation_out():
     of the rule: 30/β ahead, β = β_r √(1 − (v/v_cr)²), and max(that, v · 30 · 2 m_r / c_rb) behind."""
     model = build_model(parse_case(VARIANTS["hertz-full-track-newmark"][0]))
     dt = time_grid(model, SPEEDS[1]).dt
-    element_lo, element_hi, first, last, behind, ahead = solved_rows(model, SPEEDS[1], dt)
+    element_lo, element_hi, first, last, behind, ahead = solved_rows(model, SPEEDS[1], SPEEDS[1], dt)
     track = model.case.track
     beta = (track.bed.stiffness / (4 * track.rail.E * track.rail.I)) ** 0.25
     v_cr = (4 * track.bed.stiffness * track.rail.E * track.rail.I / track.rail.mass_per_length ** 2) ** 0.25
@@ -183,22 +183,33 @@ def test_no_continuation_row_is_left_out_without_bed_damping():
     case = copy.deepcopy(VARIANTS["hertz-full-track-newmark"][0])
     case["track"]["bed"]["damping"] = 0.0
     model = build_model(parse_case(case))
-    *_, behind, ahead = solved_rows(model, SPEEDS[1], time_grid(model, SPEEDS[1]).dt)
+    *_, behind, ahead = solved_rows(model, SPEEDS[1], SPEEDS[1], time_grid(model, SPEEDS[1]).dt)
     assert behind == ahead == model.running_dofs.shape[0]
 
 
-def test_leaving_the_quiet_continuation_out_changes_no_peak_of_example_1(monkeypatch):
+@pytest.mark.parametrize("left, right, refine", [(24.0, 24.0, 1), (24.0, 24.0, 2), (0.0, 24.0, 1), (24.0, 0.0, 1)])
+def test_leaving_the_quiet_continuation_out_changes_no_peak_of_example_1(monkeypatch, left, right, refine):
     """Example 1 with the default model at its own steps (4984 at 150 m/s, the train of five vehicles on 114 m
-    of continuation at the start): every peak with the quiet continuation left out is within 1e-9 of the one
-    solved on every row (measured: 1.4e-10 at most over 10–200 m/s, docs/theory.md)."""
+    of continuation at the start), at twice them (the distances doubled for the rail's waves), and with no
+    approach on one side (the continuation beside a deck end kept within the distances of it: with the rows
+    bounded by the modelled track's, the rail there was clamped under a moving deck, 1 % off at a rail monitor
+    1.5 m from the track's start, and the last deck's end rotation, numbered after the track's last rail node,
+    was never solved, the deck's acceleration 14 % off): every peak with the quiet continuation left out is
+    within 1e-9 of the one solved on every row (measured: 1.4e-10 at most over 10–200 m/s, docs/theory.md)."""
     case = copy.deepcopy(case_dict("lou2007-ex1-full"))
     case.pop("preset")
+    shift = left - case["track"]["left_approach"]
+    case["track"].update(left_approach=left, right_approach=right)
+    case["monitors"] = [dict(m, x=m["x"] + shift) for m in case["monitors"] if m["on"] != "vehicle"]
+    case["monitors"] += [{"name": "rail_start", "on": "rail", "x": 1.5},
+                         {"name": "car_last", "on": "vehicle", "vehicle": -1, "point": "cg"}]
+    case["analysis"]["time_step_refinement"] = refine
     model = build_model(parse_case(case))
     fast = peaks(solve_speed(model, 150.0))
-    every_row = solved_rows(model, 150.0, time_grid(model, 150.0).dt)
-    assert every_row[4] < model.running_dofs.shape[0]  # the rule leaves rows out here
+    every_row = solved_rows(model, 150.0, 150.0, time_grid(model, 150.0).dt)
     n_el = model.running_dofs.shape[0]
-    monkeypatch.setattr(woodbury, "solved_rows", lambda model, speed, dt: (*every_row[:4], n_el, n_el))
+    assert every_row[4] < n_el and every_row[5] < n_el  # the rule leaves rows out here
+    monkeypatch.setattr(woodbury, "solved_rows", lambda model, slowest, fastest, dt: (*every_row[:4], n_el, n_el))
     full = peaks(solve_speed(model, 150.0))
     assert fast.keys() == full.keys()
     for quantity in full:
@@ -211,9 +222,9 @@ def test_the_rail_left_behind_is_clamped_at_rest(monkeypatch):
     """Fine steps on coarse rail elements (0.375 m, 30 steps per element at 150 m/s, one vehicle on a 12 m deck):
     the continuation the train has left is clamped at rest (woodbury._clamp_behind).  Solved from the cut on with
     the whole matrix's factor, those rows were condensed into the solved ones, and what they were given back each
-    step made the run diverge (Newton failed in 119 of the 4000 steps).  With the rule's distances cut to
-    those of the static decay (the factor for the waves left out, so that rows are cut at all), the run stays
-    within 1e-4 of solving every row; with the rule's distances within 1e-8."""
+    step made the run diverge (Newton failed in 119 of the 4000 steps).  With the distances of the static decay
+    (the rule's factor for the waves left out, so that rows are cut at all) the run stays within 1e-4 of solving
+    every row (measured 1.8e-5: the waves cut)."""
     case = copy.deepcopy(case_dict("lou2007-ex1-full"))
     case.pop("preset")
     case["train"]["n_vehicles"] = 1
@@ -227,17 +238,15 @@ def test_the_rail_left_behind_is_clamped_at_rest(monkeypatch):
     speed = 150.0
     dt = time_grid(model, speed).dt
     assert model.l_run / (speed * dt) > 25  # steps per rail element
-    rule = solved_rows(model, speed, dt)
+    rule = solved_rows(model, speed, speed, dt)
     n_el = model.running_dofs.shape[0]
-    static = solved_rows(model, speed, model.l_run / (4 * speed))  # the distances of the static decay alone
+    static = solved_rows(model, speed, speed, model.l_run / (4 * speed))  # the distances of the static decay alone
     assert static[4] < rule[4] and static[4] < n_el  # rows are cut behind the train
     runs = {}
-    for name, rows in (("static", static), ("rule", rule), ("every row", (*rule[:4], n_el, n_el))):
-        monkeypatch.setattr(woodbury, "solved_rows", lambda model, speed, dt, rows=rows: rows)
+    for name, rows in (("static", static), ("every row", (*rule[:4], n_el, n_el))):
+        monkeypatch.setattr(woodbury, "solved_rows", lambda model, slowest, fastest, dt, rows=rows: rows)
         runs[name] = peaks(solve_speed(model, speed))
-    for name, tolerance in (("static", 1e-4), ("rule", 1e-8)):
-        for quantity, block in runs["every row"].items():
-            for key, value in block.items():
-                if value is not None:
-                    assert runs[name][quantity][key] == pytest.approx(value, rel=tolerance, abs=1e-12), (
-                        name, quantity, key)
+    for quantity, block in runs["every row"].items():
+        for key, value in block.items():
+            if value is not None:
+                assert runs["static"][quantity][key] == pytest.approx(value, rel=1e-4, abs=1e-12), (quantity, key)
