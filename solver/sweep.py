@@ -194,9 +194,12 @@ def _speed_warnings(model: Model, speed: float, dt: float, contact: dict, track_
                     "text": "the wheel–rail contact force drops below zero over the bridges: "
                             "the no-separation assumption fails"})
     elif track_contact_min is not None and track_contact_min < 0:
+        where = ("where wheels enter and leave the modelled track, a model boundary" if model.case.paper else
+                 "the rail continues beyond them, so no model boundary: the no-separation assumption fails there, "
+                 "or steps kept by analysis.force_time_steps are too coarse")
         out.append({"code": "contact_loss_track",
-                    "text": "the wheel–rail contact force drops below zero on the approaches (where wheels enter "
-                            "and leave the modelled track, a model boundary), not over the bridges"})
+                    "text": f"the wheel–rail contact force drops below zero on the approaches ({where}), not over "
+                            "the bridges"})
     return out
 
 

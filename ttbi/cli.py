@@ -166,6 +166,7 @@ def run_sweep(args: argparse.Namespace) -> int:
 
     try:
         case = read_case(args.case, args.speeds)
+        _check_memory(case)
     except InputError as exc:
         return _report(exc, f"{args.case} cannot be run")
     out = _out_dir(args.out)
@@ -193,6 +194,22 @@ def run_sweep(args: argparse.Namespace) -> int:
     for line in summary_lines(document):
         print(line)
     return EXIT_OK
+
+
+def _check_memory(case) -> None:
+    """An InputError naming the field to change where a step of the sweep would need more memory than this machine
+    has (:func:`solver.case.size.memory_problem`; nothing is built)."""
+    from solver.case import train_cases
+    from solver.case.size import memory_problem, size_of_case
+
+    try:
+        limit = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, OSError, ValueError):  # not a POSIX system that tells
+        return
+    speeds = case.analysis.speeds.values()
+    for _, sub in train_cases(case):
+        if problem := memory_problem(sub, size_of_case(sub, speeds), limit, "this machine's memory"):
+            raise InputError([("$." + ".".join(problem[0]), problem[1])])
 
 
 def summary_lines(document: dict) -> list[str]:

@@ -29,7 +29,7 @@ from app.models import JobCreate, JobPublic, JobsPublic, Progress
 from app.service.dispatch import send_blocks
 from app.service.errors import Refused
 from solver.case import json_path, train_cases
-from solver.case.size import CaseSize, size_of_case
+from solver.case.size import CaseSize, memory_problem, size_of_case
 from solver.post.convergence import convergence_cases, reported_peaks
 
 #: One model build (and summary) at a time per API process: a build's memory is bounded by TTBI_MAX_MEMORY_BYTES.
@@ -86,20 +86,6 @@ class TooLarge:
     msg: str
 
 
-def _memory_problem(size: CaseSize, settings: Settings) -> TooLarge | None:
-    if size.peak_memory <= settings.max_memory_bytes:
-        return None
-    need = (f"needs about {size.peak_memory / 1e9:.3g} GB, above the limit of {settings.max_memory_bytes / 1e9:.3g} GB "
-            f"(TTBI_MAX_MEMORY_BYTES)")
-    if size.static_memory >= max(size.memory):
-        return TooLarge(("mesh", "element_length"), f"the job needs too much memory: its static reference "
-                        f"({size.n_structure} structure DOF at every train position l/10 apart) {need}; use a "
-                        f"longer mesh.element_length")
-    return TooLarge(("analysis", "time_steps"), f"the job needs too much memory: one speed ({size.n_dof} DOF × "
-                    f"{max(size.steps)} time steps) {need}; use fewer analysis.time_steps or a longer "
-                    f"mesh.element_length")
-
-
 def convergence_work(case: solver.Case, speeds: list[float]) -> tuple[float, float]:
     """(DOF × time steps, memory [bytes]) of the convergence check of a job at most: every reported peak
     (:func:`solver.post.convergence.reported_peaks`) governing at its own run, each solved in every refinement
@@ -139,9 +125,9 @@ def check_size(case: solver.Case, speeds: list[float], settings: Settings) -> tu
         return sizes, TooLarge((), f"the job is too large: {parts} × {len(speeds)} speeds{check} = {work:.3g}, above "
                                    f"the limit of {settings.max_job_size:.3g} (TTBI_MAX_JOB_SIZE); run {fewer} or "
                                    f"fewer time steps")
-    for size in sizes:
-        if problem := _memory_problem(size, settings):
-            return sizes, problem
+    for (_, sub), size in zip(train_cases(case), sizes, strict=True):
+        if problem := memory_problem(sub, size, settings.max_memory_bytes, "TTBI_MAX_MEMORY_BYTES"):
+            return sizes, TooLarge(*problem)
     return sizes, None
 
 

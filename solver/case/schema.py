@@ -829,6 +829,16 @@ def _braking_problems(case: Case, consist: Consist):
         yield ("analysis", "acceleration"), a, (
             f"with a = {a} m/s^2 the train starting at {v0} m/s stops before it has crossed the model"
         )
+        return
+    stop = v0 / -a  # [s] until the slowest train stands still
+    passage = (math.sqrt(v0 * v0 + 2 * a * distance) - v0) / a
+    tail = case.analysis.free_vibration_time
+    if passage + tail >= stop:
+        yield ("analysis", "free_vibration_time"), tail, (
+            f"with a = {a} m/s^2 the train starting at {v0} m/s stands still {stop - passage:.3g} s after it has "
+            f"left the model, within the free-vibration tail of {tail} s, and would then run back: a tail of at "
+            f"most {0.99 * (stop - passage):.3g} s, or less braking"
+        )
 
 
 def modal_path_problem(case: Case, consist: Consist | None = None) -> str | None:

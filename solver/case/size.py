@@ -147,14 +147,27 @@ def running_element_length(case: Case) -> float:
 def continuation(case: Case) -> tuple[int, int]:
     """Rail elements added before x = 0 and after the modelled track: none under the paper preset or without
     track; otherwise enough for the train's length and a run-out of RUN_OUT/β_r (every wheel on rail from
-    the leading axle at x = 0 until the trailing axle has left the modelled track)."""
+    the leading axle at x = 0 until the trailing axle has left the modelled track), before it for the pre-roll
+    too and after it for the free-vibration tail (every wheel on rail until the record ends)."""
     if case.paper or case.track is None:
         return 0, 0
     beta = rail_beta(case)
     reach = case.consist().length + (RUN_OUT / beta if beta > 0 else 10.0)
     l_r = rail_element_length(case)
     n = math.ceil(reach / l_r - 1e-9)
-    return n + math.ceil(pre_roll_length(case) / l_r - 1e-9), n
+    return n + math.ceil(pre_roll_length(case) / l_r - 1e-9), n + math.ceil(tail_length(case) / l_r - 1e-9)
+
+
+def tail_length(case: Case) -> float:
+    """How far the leading axle travels during the free-vibration tail at the case's fastest initial speed [m]
+    (a braking train does not stop within it: the case's validation sees to that)."""
+    t = case.analysis.free_vibration_time
+    if t <= 0:
+        return 0.0
+    v = case.analysis.speeds.stop
+    a = case.analysis.acceleration
+    exit_speed = v + a * passage_time(case, v, passage_length(case))
+    return exit_speed * t + a * t * t / 2
 
 
 def pre_roll_length(case: Case) -> float:
@@ -246,9 +259,11 @@ def time_step_warning(case: Case, speed: float) -> dict | None:
         return {"code": "coarse_dt_contact", "text": (
             f"the case's {asked} steps (Δt = {T / asked * 1e3:.3g} ms) are kept (force_time_steps) although the "
             f"contact model asks for {needed} ({why}): contact forces and car-body accelerations are coarse")}
+    refinement = case.analysis.time_step_refinement
+    run = f", then × time_step_refinement {refinement}: {needed * refinement} steps run" if refinement > 1 else ""
     return {"code": "dt_refined", "text": (
         f"the case's {asked} steps (Δt = {T / asked * 1e3:.3g} ms) were refined to {needed} for the contact model "
-        f"({why}); give analysis.force_time_steps to keep them")}
+        f"({why}{run}); give analysis.force_time_steps to keep them")}
 
 
 def _pre_roll_steps(case: Case, speed: float, dt: float) -> int:
@@ -320,3 +335,21 @@ def size_of_case(case: Case, speeds: list[float]) -> CaseSize:
     memory = [DOUBLE * (3.0 * (n + 1) * kept + table) for n in steps]
     static = DOUBLE * STATIC_COPIES * n_structure * static_positions(case)[1]
     return CaseSize(n_structure, n_dof - n_structure, n_wheels, n_running, static, steps, memory)
+
+
+def memory_problem(case: Case, size: CaseSize, limit: float, limit_name: str) -> tuple[tuple[str, ...], str] | None:
+    """The field of ``case`` to change and why, where the most memory one step of its work needs
+    (:attr:`CaseSize.peak_memory` of ``size``) is above ``limit`` [bytes], named ``limit_name``; else None."""
+    if size.peak_memory <= limit:
+        return None
+    need = f"needs about {size.peak_memory / 1e9:.3g} GB, above the limit of {limit / 1e9:.3g} GB ({limit_name})"
+    if size.static_memory >= max(size.memory):
+        return ("mesh", "element_length"), (
+            f"the job needs too much memory: its static reference ({size.n_structure} structure DOF at every train "
+            f"position l/10 apart) {need}; use a longer mesh.element_length")
+    analysis = case.analysis
+    by_dt_max = analysis.dt_max and case_steps(case, analysis.speeds.start) > analysis.time_steps
+    field, fewer = (("analysis", "dt_max"), "a longer analysis.dt_max") if by_dt_max else (
+        ("analysis", "time_steps"), "fewer analysis.time_steps")
+    return field, (f"the job needs too much memory: one speed ({size.n_dof} DOF × {max(size.steps)} time steps) "
+                   f"{need}; use {fewer} or a longer mesh.element_length")

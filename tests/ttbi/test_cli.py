@@ -108,6 +108,15 @@ def test_sweep_refuses_a_bad_case(tmp_path):
     assert run.returncode == 2 and "$.vehicle.car_body.mass: " in run.stderr and "Traceback" not in run.stderr
 
 
+def test_sweep_refuses_a_case_larger_than_the_machine(tmp_path):
+    """Δt_max = 1 ns: 10⁹ steps a speed, terabytes of state history; refused at its field before anything is built
+    (it was a numpy allocation error and a traceback)."""
+    case = write_case(tmp_path, lambda d: d["analysis"].update(dt_max=1e-9))
+    run = ttbi("sweep", case, "--out", tmp_path / "out", "--speeds", "90:90:1")
+    assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
+    assert "$.analysis.dt_max: the job needs too much memory" in run.stderr and "this machine's memory" in run.stderr
+
+
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")

@@ -2,10 +2,12 @@
 
 import copy
 
+import numpy as np
 import pytest
 from conftest import case_dict
 
 from solver import build_model, parse_case
+from solver.case import CaseError
 from solver.case.size import (
     BETA_L_MAX,
     CROSSING_BETA_DX,
@@ -119,3 +121,43 @@ def test_an_accelerating_train_s_free_vibration_tail_keeps_the_rail_moment_reada
     assert rail_beta(case) * (60.0 + end) * grid.dt <= CROSSING_BETA_DX * (1 + 1e-9)
     history = solve_history(build_model(case), 60.0)
     assert history.crossings["rail_mid"].size > 0
+
+
+def test_the_rail_continues_past_the_free_vibration_tail():
+    """A 0.3 s tail after a passage at 150 m/s: the rail continues past the modelled track by the train, the run-out
+    and the 45 m the leading axle travels in the tail, so no wheel runs off its end (it did: the car body's peak
+    acceleration rose tenfold when the wheels left the rail), and the car body's peak acceleration is the one
+    without the tail."""
+    d = example1(free_vibration_time=0.3, speeds={"start": 150.0, "stop": 150.0, "step": 1.0})
+    d["train"]["n_vehicles"] = 1
+    d["track"]["left_approach"] = d["track"]["right_approach"] = 3.0
+    d["bridges"] = [dict(d["bridges"][0], spans=[15.0])]
+    d["monitors"] = [{"name": "bridge_mid", "on": "bridge", "x": 10.5},
+                     {"name": "car", "on": "vehicle", "vehicle": 0, "point": "cg"}]
+    case = parse_case(d)
+    after = continuation(case)[1] * rail_element_length(case)
+    assert after == pytest.approx(case.consist().length + 7 / rail_beta(case) + 45.0, abs=2 * rail_element_length(case))
+    peaks = []
+    for tail in (0.3, 0.0):
+        d["analysis"]["free_vibration_time"] = tail
+        history = solve_history(build_model(parse_case(d)), 150.0)
+        peaks.append(float(np.abs(history.monitors["car"]["acceleration"]).max()))
+    assert peaks[0] == pytest.approx(peaks[1], rel=1e-6)
+
+
+def test_a_braking_train_may_not_stand_still_within_the_record():
+    """Braking at 0.5 m/s² from 20 m/s over Example 1 (252 m of passage, 15.7 s), the train stands still 24.3 s
+    after it has left: a longer free-vibration tail is refused at its field (the train would run back over the
+    bridge); a shorter one is not."""
+    speeds = {"start": 20.0, "stop": 20.0, "step": 1.0}
+    with pytest.raises(CaseError) as refused:
+        parse_case(example1(acceleration=-0.5, free_vibration_time=30.0, speeds=speeds))
+    assert [e["path"] for e in refused.value.errors] == ["$.analysis.free_vibration_time"]
+    assert "24.3 s after it has left the model" in refused.value.errors[0]["msg"]
+    parse_case(example1(acceleration=-0.5, free_vibration_time=20.0, speeds=speeds))
+
+
+def test_the_refinement_warning_counts_the_steps_run():
+    case = parse_case(example1(time_step_refinement=4))
+    text = time_step_warning(case, 104.0)["text"]
+    assert f"{time_grid(case, 104.0).n_passage} steps run" in text and "time_step_refinement 4" in text

@@ -210,3 +210,17 @@ def test_an_unstable_integration_is_named_as_numerics(time_steps, force, unstabl
     assert ("dt_refined" in codes) == (not force)
     refined = np.ceil(model.passage_length / (model.l_run / 4) - 1e-9)  # 4 steps per rail element (0.054 m a step)
     assert result["time_steps"] == (time_steps if force else refined) and refined > 4000
+
+
+def test_a_contact_loss_on_the_continued_rail_blames_no_model_boundary():
+    """Rigid contact, Newmark, 0.375 m rail elements and 100 steps kept (a wheel moves 1.1 elements a step): the
+    contact force drops below zero on the approaches only.  The rail continues beyond them, so the warning does not
+    blame the model's rail ends (the paper preset's boundary) but the no-separation assumption or the forced steps."""
+    d = small_case(span=15.0, approach=3.0)
+    d["contact"] = {"model": "rigid"}
+    d["mesh"]["rail_element_length"] = 0.375
+    d["analysis"].update(time_steps=100, force_time_steps=True, integrator={"method": "newmark"})
+    warnings = {w["code"]: w["text"] for w in solve_speed(build_model(parse_case(d)), 70.0)["warnings"]}
+    assert "coarse_dt_contact" in warnings
+    text = warnings["contact_loss_track"]
+    assert "no model boundary" in text and "force_time_steps" in text
