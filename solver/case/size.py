@@ -9,8 +9,8 @@ Rules used (docs/theory.md, "Entry and exit", "Rail mesh", "Time step"):
   l_r = ``mesh.rail_element_length`` or by default the largest l/n with β_r·l_r ≤ 0.35
   (:func:`rail_element_length`); 2 DOF (w, θ) per node;
 * entry and exit (not under the paper preset): the rail continues on its bed beyond both ends of the modelled
-  track by the train's length and a run-out of 7/β_r (:func:`continuation`), so every wheel is on rail during
-  the whole passage;
+  track by the train's length and a run-out of 7/β_r, before it by the pre-roll and after it by the
+  free-vibration tail's travel (:func:`continuation`), so every wheel is on rail during the whole record;
 * time step: ``analysis.time_steps`` equal steps over the passage, more where Δt_max asks, more where the
   contact model asks (:func:`contact_time_step`: 4 steps per rail element, β_r Δx ≤ 0.1 and 10 steps per period
   of a wheelset on its springs; unless ``force_time_steps`` or the paper preset), plus the free vibration tail
