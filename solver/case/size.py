@@ -155,7 +155,7 @@ def continuation(case: Case) -> tuple[int, int]:
     reach = case.consist().length + (RUN_OUT / beta if beta > 0 else 10.0)
     l_r = rail_element_length(case)
     n = math.ceil(reach / l_r - 1e-9)
-    return n + math.ceil(pre_roll_length(case) / l_r - 1e-9), n + math.ceil(tail_length(case) / l_r - 1e-9)
+    return n + round(pre_roll_room(case) / l_r), n + math.ceil(tail_length(case) / l_r - 1e-9)
 
 
 def tail_length(case: Case) -> float:
@@ -177,6 +177,17 @@ def pre_roll_length(case: Case) -> float:
     v = case.analysis.speeds.stop
     a = case.analysis.acceleration
     return v * PRE_ROLL - a * PRE_ROLL * PRE_ROLL / 2  # braking: faster before t = 0
+
+
+def pre_roll_room(case: Case) -> float:
+    """The rail continued before x = 0 for the pre-roll [m]: :func:`pre_roll_length` in whole rail elements and one
+    more, so that the pre-roll's whole steps fit at the fastest speed too (a wheel travels at most l_r/4 a step
+    under the contact model's rule); 0 without a pre-roll."""
+    length = pre_roll_length(case)
+    if length <= 0:
+        return 0.0
+    l_r = rail_element_length(case)
+    return (math.ceil(length / l_r - 1e-9) + 1) * l_r
 
 
 def hertz_constant(wheel_radius: float) -> float:
@@ -270,7 +281,7 @@ def _pre_roll_steps(case: Case, speed: float, dt: float) -> int:
     """Steps of the pre-roll at ``speed``: PRE_ROLL seconds, fewer where the rail's continuation (sized for the
     case's fastest speed) ends sooner or where an accelerating train would have run at less than half its
     initial speed."""
-    room = pre_roll_length(case)
+    room = pre_roll_room(case)
     a = case.analysis.acceleration
     n = math.ceil(PRE_ROLL / dt - 1e-9) if room > 0 else 0
     if a > 0:

@@ -1,6 +1,7 @@
 """The default model's rules from the case alone (issue 9, items 4 and 5): rail mesh, continuation, time step."""
 
 import copy
+import math
 
 import numpy as np
 import pytest
@@ -44,7 +45,7 @@ def test_the_rail_continues_by_the_train_a_run_out_and_the_pre_roll():
     before, after = (n * rail_element_length(case) for n in continuation(case))
     train = case.consist().length
     assert after == pytest.approx(train + 7 / rail_beta(case), abs=rail_element_length(case))
-    assert before - after == pytest.approx(PRE_ROLL * case.analysis.speeds.stop, abs=rail_element_length(case))
+    assert before - after == pytest.approx(PRE_ROLL * case.analysis.speeds.stop, abs=2 * rail_element_length(case))
     assert continuation(parse_case(case_dict("lou2007-ex1-full"))) == (0, 0)
 
 
@@ -61,7 +62,7 @@ def test_the_time_step_resolves_the_rail_elements_and_the_wheelset_on_its_spring
         assert rule == pytest.approx(travel / speed)
     else:  # the wheelset on its Hertz springs: a tenth of ≈ 20 ms
         assert rule == pytest.approx(2.0e-3, rel=0.05)
-    assert abs(grid.n_pre * grid.dt - PRE_ROLL) <= grid.dt  # (one step less where the continuation ends)
+    assert grid.n_pre == math.ceil(PRE_ROLL / grid.dt - 1e-9)  # the whole pre-roll, at the top speed (200) too
     assert time_step_warning(case, speed)["code"] == "dt_refined"
 
 
@@ -161,3 +162,23 @@ def test_the_refinement_warning_counts_the_steps_run():
     case = parse_case(example1(time_step_refinement=4))
     text = time_step_warning(case, 104.0)["text"]
     assert f"{time_grid(case, 104.0).n_passage} steps run" in text and "time_step_refinement 4" in text
+
+
+def test_a_speed_s_result_does_not_depend_on_the_sweep_s_other_speeds():
+    """60 m/s as the sweep's top speed and inside a sweep to 150 m/s: the same pre-roll (its whole steps: the rail
+    before x = 0 has an element to spare), so the same car-body peak (it was 1.9 % apart: the top speed's pre-roll
+    a step short and the car body's start-up not died out)."""
+    d = example1(time_steps=100)
+    d["train"]["n_vehicles"] = 1
+    d["track"]["left_approach"] = d["track"]["right_approach"] = 3.0
+    d["bridges"] = [dict(d["bridges"][0], spans=[15.0])]
+    d["monitors"] = [{"name": "bridge_mid", "on": "bridge", "x": 10.5},
+                     {"name": "car", "on": "vehicle", "vehicle": 0, "point": "cg"}]
+    peaks = []
+    for stop in (60.0, 150.0):
+        d["analysis"]["speeds"] = {"start": 60.0, "stop": stop, "step": 90.0}
+        case = parse_case(d)
+        assert time_grid(case, 60.0).n_pre == math.ceil(PRE_ROLL / time_grid(case, 60.0).dt - 1e-9)
+        history = solve_history(build_model(case), 60.0)
+        peaks.append(float(np.abs(history.monitors["car"]["acceleration"]).max()))
+    assert peaks[0] == pytest.approx(peaks[1], rel=1e-4)
