@@ -199,7 +199,7 @@ def run_sweep(args: argparse.Namespace) -> int:
 def _check_memory(case) -> None:
     """An InputError naming the field to change where a step of the sweep would need more memory than this machine
     has (:func:`solver.case.size.memory_problem`; nothing is built)."""
-    from solver.case import train_cases
+    from solver.case import json_path, train_cases
     from solver.case.size import memory_problem, size_of_case
 
     try:
@@ -209,7 +209,7 @@ def _check_memory(case) -> None:
     speeds = case.analysis.speeds.values()
     for _, sub in train_cases(case):
         if problem := memory_problem(sub, size_of_case(sub, speeds), limit, "this machine's memory"):
-            raise InputError([("$." + ".".join(problem[0]), problem[1])])
+            raise InputError([(json_path(problem[0]), problem[1])])
 
 
 def summary_lines(document: dict) -> list[str]:

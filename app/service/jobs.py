@@ -105,7 +105,8 @@ def check_size(case: solver.Case, speeds: list[float], settings: Settings) -> tu
     """The sizes of the job running ``case`` at ``speeds`` (one per train, :func:`solver.case.size.size_of_case`,
     from the case alone: nothing is built) and why it is over the limits (None if it is not).  A convergence
     check (:func:`convergence_work`) counts with the job's work and memory."""
-    sizes = [size_of_case(sub, speeds) for _, sub in train_cases(case)]
+    subs = [sub for _, sub in train_cases(case)]
+    sizes = [size_of_case(sub, speeds) for sub in subs]
     try:
         convergence, convergence_memory = convergence_work(case, speeds)
     except solver.CaseError as exc:  # the refined case breaks a limit of the schema (e.g. its time steps)
@@ -125,7 +126,7 @@ def check_size(case: solver.Case, speeds: list[float], settings: Settings) -> tu
         return sizes, TooLarge((), f"the job is too large: {parts} × {len(speeds)} speeds{check} = {work:.3g}, above "
                                    f"the limit of {settings.max_job_size:.3g} (TTBI_MAX_JOB_SIZE); run {fewer} or "
                                    f"fewer time steps")
-    for (_, sub), size in zip(train_cases(case), sizes, strict=True):
+    for sub, size in zip(subs, sizes, strict=True):
         if problem := memory_problem(sub, size, settings.max_memory_bytes, "TTBI_MAX_MEMORY_BYTES"):
             return sizes, TooLarge(*problem)
     return sizes, None
